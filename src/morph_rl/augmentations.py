@@ -1,0 +1,125 @@
+"""Reward augmentations: a utility factor of the body that scales each step's reward.
+
+An augmentation is a function ``f(body, **params) -> factor`` of the *full* body in physical
+units (a mapping from every walker quantity to its value, see
+:meth:`morph_rl.morphology.MorphologySpec.full_body`), computed once per episode. To add one,
+write the function with :func:`register_augmentation` and a config file
+``conf/augmentation/<name>.yaml`` with ``name: <name>`` and its ``params`` (see README).
+
+Two choices the papers leave open are parameters of :class:`Augmentation`:
+
+* ``min_factor`` (default ``0.0``): within the ±75 % bounds the small-leg factor reaches about
+  -0.12 and the tall-leg factor -0.39; a negative factor turns forward progress into punishment
+  and rewards walking backwards. By default the factor is clipped at 0 (such a body earns
+  nothing); ``None`` keeps the reference's unclipped factor.
+* ``fall_penalty`` (default ``"unscaled"``): the reference code sets the -100 fall penalty after
+  scaling, so a fall costs the same whatever the body; ``"scaled"`` multiplies it as well.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from morph_rl.morphology import (
+    STOCK_LEG_AREA,
+    STOCK_SHORTER_LEG_HEIGHT,
+    WALKER_DEFAULTS,
+    asymmetry,
+    leg_area,
+    shorter_leg_height,
+)
+
+FallPenalty = Literal["unscaled", "scaled"]
+AugmentationFn = Callable[..., "float | np.ndarray"]
+
+_REGISTRY: dict[str, AugmentationFn] = {}
+
+
+def register_augmentation(name: str) -> Callable[[AugmentationFn], AugmentationFn]:
+    """Decorator adding ``fn(body, **params) -> factor`` to the registry under ``name``."""
+
+    def decorator(fn: AugmentationFn) -> AugmentationFn:
+        if name in _REGISTRY and _REGISTRY[name] is not fn:
+            raise ValueError(f"augmentation {name!r} is already registered")
+        _REGISTRY[name] = fn
+        return fn
+
+    return decorator
+
+
+def available_augmentations() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+@register_augmentation("free")
+def free(body: Mapping[str, float]) -> float:
+    """No preference: factor 1."""
+    return 1.0
+
+
+@register_augmentation("symmetric")
+def symmetric(body: Mapping[str, float], rho: float = 1.0) -> float | np.ndarray:
+    """Seed paper, Algorithm 1: ``1 + ln(1 / (1 + rho * ||(v_l - v_r) / v_l||_2))``.
+
+    ``v_l`` and ``v_r`` are leg1's and leg2's ``[top_w, top_h, bottom_w, bottom_h]``; ``rho`` is
+    the sensitivity (larger punishes asymmetry harder).
+    """
+    return 1.0 + np.log(1.0 / (1.0 + rho * asymmetry(body)))
+
+
+@register_augmentation("small")
+def small(body: Mapping[str, float]) -> float | np.ndarray:
+    """Ha 2019: ``1 + ln(A0 / A)`` with ``A`` the total leg area, ``A0`` = 979.2 px^2 (stock)."""
+    return 1.0 + np.log(STOCK_LEG_AREA / leg_area(body))
+
+
+@register_augmentation("tall")
+def tall(body: Mapping[str, float]) -> float | np.ndarray:
+    """Ha's code: ``1 + ln(H / H0)`` with ``H`` the shorter leg's height, ``H0`` = 68 px."""
+    return 1.0 + np.log(shorter_leg_height(body) / STOCK_SHORTER_LEG_HEIGHT)
+
+
+@dataclass(frozen=True)
+class Augmentation:
+    """A registered augmentation with its parameters and the project's two policy choices.
+
+    Args:
+        name: a registered augmentation name.
+        params: keyword arguments of the augmentation function (e.g. ``{"rho": 1.0}``).
+        min_factor: lower clip of the factor (``None``: no clip, as the reference).
+        fall_penalty: ``"unscaled"`` (the reference) or ``"scaled"``.
+    """
+
+    name: str = "free"
+    params: Mapping[str, Any] = field(default_factory=dict)
+    min_factor: float | None = 0.0
+    fall_penalty: FallPenalty = "unscaled"
+
+    def __post_init__(self) -> None:
+        if self.name not in _REGISTRY:
+            raise ValueError(
+                f"unknown augmentation {self.name!r}; expected one of {available_augmentations()}"
+            )
+        if self.fall_penalty not in ("unscaled", "scaled"):
+            raise ValueError(
+                f"fall_penalty={self.fall_penalty!r}; expected 'unscaled' or 'scaled'"
+            )
+        if self.min_factor is not None and not math.isfinite(self.min_factor):
+            raise ValueError(f"min_factor={self.min_factor} must be finite or None")
+        try:
+            self.factor(WALKER_DEFAULTS)
+        except TypeError as err:
+            raise ValueError(f"augmentation {self.name!r}: bad params {dict(self.params)}: {err}")
+
+    def factor(self, body: Mapping[str, float]) -> float:
+        """The utility factor of one full body (physical units)."""
+        value = float(_REGISTRY[self.name](body, **dict(self.params)))
+        if self.min_factor is not None:
+            value = max(value, self.min_factor)
+        return value
+

@@ -1,0 +1,196 @@
+"""BipedalWalker with an evolvable body: this is where a body size becomes a Box2D fixture.
+
+gymnasium builds the walker's fixtures once, at import, from module constants. This subclass
+rebuilds hull, legs and joints from a body at every reset and otherwise keeps the stock env:
+its seeding, terrain, clouds, contact listener, lidar, ``step()`` and ``render()``. With the
+original body it *is* the stock env, step for step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import Box2D
+import numpy as np
+from Box2D.b2 import fixtureDef, polygonShape, revoluteJointDef
+from gymnasium import Env
+from gymnasium.envs.box2d import bipedal_walker as stock
+
+from morph_rl.morphology import LEGS, MorphologySpec
+
+SCALE = stock.SCALE
+
+# The stock hip anchor is 8 px below the hull's origin and scales with the hull.
+_LEG_DOWN_PX = -stock.LEG_DOWN * SCALE
+_HIP_LIMITS = (-0.8, 1.1)
+_KNEE_LIMITS = (-1.6, -0.1)
+
+
+def _hull_fixture(hull_scale: float) -> fixtureDef:
+    vertices = [(x * hull_scale / SCALE, y * hull_scale / SCALE) for x, y in stock.HULL_POLY]
+    return fixtureDef(
+        shape=polygonShape(vertices=vertices),
+        density=stock.HULL_FD.density,
+        friction=stock.HULL_FD.friction,
+        categoryBits=0x0020,
+        maskBits=0x001,
+        restitution=0.0,
+    )
+
+
+def _leg_fixture(width_px: float, height_px: float, density: float) -> fixtureDef:
+    return fixtureDef(
+        shape=polygonShape(box=(width_px / SCALE / 2, height_px / SCALE / 2)),
+        density=density,
+        restitution=0.0,
+        categoryBits=0x0020,
+        maskBits=0x001,
+    )
+
+
+class EvolvableBipedalWalker(stock.BipedalWalker):
+    """gymnasium's BipedalWalker whose hull, legs and joints are rebuilt from a body at reset.
+
+    Args:
+        render_mode: as gymnasium's (``"rgb_array"`` for headless frames).
+        hardcore: the hardcore terrain (stumps, stairs, pits).
+        spec: the morphology spec that names and bounds the body's parameters.
+        body: the default body, in the spec's physical units (array in spec order, or a mapping
+            of names); ``None`` is the spec's original body.
+
+    ``reset(options={"body": ...})`` builds that body for the episode (and only that episode);
+    a reset without it builds the default body. Each reset uses a fresh ``Box2D.b2World`` so that
+    an episode depends only on its seed, its body and its actions. ``info["body"]`` holds the
+    episode's body and ``info["fell"]`` says whether a step ended in the fall penalty.
+    """
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        hardcore: bool = False,
+        spec: MorphologySpec = LEGS,
+        body: np.ndarray | Mapping[str, float] | None = None,
+    ) -> None:
+        super().__init__(render_mode=render_mode, hardcore=hardcore)
+        self.morphology = spec
+        self.default_body = spec.original if body is None else spec.validate(body)
+        self.body = self.default_body.copy()
+
+    # -- reset: the stock reset with the body's geometry -----------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        body = (options or {}).get("body")
+        self.body = self.default_body.copy() if body is None else self.morphology.validate(body)
+        sizes = self.morphology.full_body(self.body)
+
+        Env.reset(self, seed=seed)
+        self._destroy()
+        self.world = Box2D.b2World()
+        self.world.contactListener_bug_workaround = stock.ContactDetector(self)
+        self.world.contactListener = self.world.contactListener_bug_workaround
+        self.game_over = False
+        self.prev_shaping = None
+        self.scroll = 0.0
+        self.lidar_render = 0
+
+        self._generate_terrain(self.hardcore)
+        self._generate_clouds()
+        self._build_walker(sizes)
+        self.drawlist = self.terrain + self.legs + [self.hull]
+        self.lidar = [_LidarCallback() for _ in range(10)]
+        if self.render_mode == "human":
+            self.render()
+        obs = self.step(np.array([0, 0, 0, 0]))[0]
+        return obs, {"body": self.body.copy()}
+
+    def _build_walker(self, sizes: Mapping[str, float]) -> None:
+        hull_scale = sizes["hull_scale"]
+        leg_down = -_LEG_DOWN_PX * hull_scale / SCALE
+        leg_length = max(
+            (sizes[f"{leg}_top_h"] + sizes[f"{leg}_bottom_h"]) / SCALE for leg in ("leg1", "leg2")
+        )
+        init_x = stock.TERRAIN_STEP * stock.TERRAIN_STARTPAD / 2
+        init_y = stock.TERRAIN_HEIGHT + leg_length
+
+        self.hull = self.world.CreateDynamicBody(
+            position=(init_x, init_y), fixtures=_hull_fixture(hull_scale)
+        )
+        self.hull.color1 = (127, 51, 229)
+        self.hull.color2 = (76, 76, 127)
+        self.hull.ApplyForceToCenter(
+            (self.np_random.uniform(-stock.INITIAL_RANDOM, stock.INITIAL_RANDOM), 0), True
+        )
+
+        self.legs = []
+        self.joints = []
+        density = sizes["leg_density"]
+        # leg order [upper, lower, upper, lower]: the contact listener reads legs[1] and legs[3]
+        for i, leg in zip((-1, +1), ("leg1", "leg2"), strict=True):
+            top_h = sizes[f"{leg}_top_h"] / SCALE
+            bottom_h = sizes[f"{leg}_bottom_h"] / SCALE
+            color1 = (153 - i * 25, 76 - i * 25, 127 - i * 25)
+            color2 = (102 - i * 25, 51 - i * 25, 76 - i * 25)
+
+            upper = self.world.CreateDynamicBody(
+                position=(init_x, init_y - top_h / 2 - leg_down),
+                angle=i * 0.05,
+                fixtures=_leg_fixture(sizes[f"{leg}_top_w"], sizes[f"{leg}_top_h"], density),
+            )
+            upper.color1, upper.color2 = color1, color2
+            hip = revoluteJointDef(
+                bodyA=self.hull,
+                bodyB=upper,
+                localAnchorA=(0, leg_down),
+                localAnchorB=(0, top_h / 2),
+                enableMotor=True,
+                enableLimit=True,
+                maxMotorTorque=stock.MOTORS_TORQUE,
+                motorSpeed=i,
+                lowerAngle=_HIP_LIMITS[0],
+                upperAngle=_HIP_LIMITS[1],
+            )
+            self.legs.append(upper)
+            self.joints.append(self.world.CreateJoint(hip))
+
+            lower = self.world.CreateDynamicBody(
+                position=(init_x, init_y - top_h - bottom_h / 2 - leg_down),
+                angle=i * 0.05,
+                fixtures=_leg_fixture(sizes[f"{leg}_bottom_w"], sizes[f"{leg}_bottom_h"], density),
+            )
+            lower.color1, lower.color2 = color1, color2
+            knee = revoluteJointDef(
+                bodyA=upper,
+                bodyB=lower,
+                localAnchorA=(0, -top_h / 2),
+                localAnchorB=(0, bottom_h / 2),
+                enableMotor=True,
+                enableLimit=True,
+                maxMotorTorque=stock.MOTORS_TORQUE,
+                motorSpeed=1,
+                lowerAngle=_KNEE_LIMITS[0],
+                upperAngle=_KNEE_LIMITS[1],
+            )
+            lower.ground_contact = False
+            self.legs.append(lower)
+            self.joints.append(self.world.CreateJoint(knee))
+
+    def step(self, action: np.ndarray):
+        obs, reward, terminated, truncated, info = super().step(action)
+        info["fell"] = self.fell
+        return obs, reward, terminated, truncated, info
+
+    @property
+    def fell(self) -> bool:
+        """Whether the current state is a fall (hull touched the ground or left the map)."""
+        return bool(self.game_over or self.hull.position[0] < 0)
+
+
+class _LidarCallback(Box2D.b2.rayCastCallback):
+    """The stock lidar ray callback (defined inside gymnasium's reset, so not importable)."""
+
+    def ReportFixture(self, fixture, point, normal, fraction):
+        if (fixture.filterData.categoryBits & 1) == 0:
+            return -1
+        self.p2 = point
+        self.fraction = fraction
+        return fraction

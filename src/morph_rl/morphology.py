@@ -1,0 +1,290 @@
+"""The body as data: morphology specs and gene-to-size mappings.
+
+A :class:`MorphologySpec` is an ordered list of named :class:`BodyParameter` s, each with its
+original value and its bounds in physical units. The walker, the TorchRL transforms, the
+augmentations, the plots and the logs all read the body through a spec; nothing else in the
+project knows which sizes evolve.
+
+Physical units: leg sizes are Box2D *pixels* (divide by ``SCALE = 30`` for metres), the hull size
+is a uniform scale of the stock hull polygon, and the leg density is in Box2D's mass per area.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+GeneMapping = Literal["tanh", "lognormal"]
+
+LEG_NAMES = ("leg1", "leg2")
+SEGMENT_NAMES = ("top", "bottom")
+LEG_SIZE_NAMES = tuple(
+    f"{leg}_{segment}_{dim}" for leg in LEG_NAMES for segment in SEGMENT_NAMES for dim in ("w", "h")
+)
+
+#: Every quantity the walker can build from, with the stock BipedalWalker's value. A spec evolves a
+#: subset; the rest keep these values.
+WALKER_DEFAULTS: dict[str, float] = {
+    "leg1_top_w": 8.0,
+    "leg1_top_h": 34.0,
+    "leg1_bottom_w": 6.4,
+    "leg1_bottom_h": 34.0,
+    "leg2_top_w": 8.0,
+    "leg2_top_h": 34.0,
+    "leg2_bottom_w": 6.4,
+    "leg2_bottom_h": 34.0,
+    "hull_scale": 1.0,
+    "leg_density": 1.0,
+}
+
+UNITS: dict[str, str] = {name: "px" for name in LEG_SIZE_NAMES} | {
+    "hull_scale": "x",
+    "leg_density": "kg/m^2",
+}
+
+
+@dataclass(frozen=True)
+class BodyParameter:
+    """One evolvable body quantity.
+
+    Args:
+        name: a key of :data:`WALKER_DEFAULTS` (the walker knows how to build it).
+        original: the value at gene 0 (the stock body for the default specs).
+        low: the smallest value allowed.
+        high: the largest value allowed.
+    """
+
+    name: str
+    original: float
+    low: float
+    high: float
+
+    def __post_init__(self) -> None:
+        if self.name not in WALKER_DEFAULTS:
+            raise ValueError(
+                f"unknown body parameter {self.name!r}; expected one of {sorted(WALKER_DEFAULTS)}"
+            )
+        values = (self.original, self.low, self.high)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"body parameter {self.name!r}: original/low/high must be finite")
+        if not self.low < self.high:
+            raise ValueError(
+                f"body parameter {self.name!r}: low={self.low} must be < high={self.high}"
+            )
+        if not self.low <= self.original <= self.high:
+            raise ValueError(
+                f"body parameter {self.name!r}: original={self.original} outside "
+                f"[{self.low}, {self.high}]"
+            )
+        if self.low <= 0:
+            raise ValueError(f"body parameter {self.name!r}: low={self.low} must be > 0")
+
+    @classmethod
+    def relative(cls, name: str, fraction: float = 0.75, original: float | None = None):
+        """A parameter allowed to move ``fraction`` of its original value either way."""
+        if not 0 < fraction < 1:
+            raise ValueError(f"fraction={fraction} for {name!r} must be in (0, 1)")
+        value = WALKER_DEFAULTS[name] if original is None else original
+        return cls(name, value, value * (1 - fraction), value * (1 + fraction))
+
+
+@dataclass(frozen=True)
+class MorphologySpec:
+    """An ordered list of evolvable body parameters and the mapping from genes to sizes.
+
+    Args:
+        name: a short identifier used in configs and logs.
+        parameters: the evolvable quantities, in genome order.
+        mapping: ``"tanh"`` (the reference: ``original * (1 + 0.75 tanh(gene))`` for ±75 %
+            bounds, in general a tanh squashed into ``[low, high]`` with gene 0 at the original)
+            or ``"lognormal"`` (``original * exp(gene)`` clipped to the bounds).
+    """
+
+    name: str
+    parameters: tuple[BodyParameter, ...] = field(default_factory=tuple)
+    mapping: GeneMapping = "tanh"
+
+    def __post_init__(self) -> None:
+        names = [p.name for p in self.parameters]
+        if len(set(names)) != len(names):
+            raise ValueError(f"morphology {self.name!r} repeats a parameter: {names}")
+        if self.mapping not in ("tanh", "lognormal"):
+            raise ValueError(f"mapping={self.mapping!r}; expected 'tanh' or 'lognormal'")
+
+    # -- views ------------------------------------------------------------------------------------
+    @property
+    def dim(self) -> int:
+        """Number of body genes."""
+        return len(self.parameters)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def original(self) -> np.ndarray:
+        return np.array([p.original for p in self.parameters], dtype=np.float64)
+
+    @property
+    def low(self) -> np.ndarray:
+        return np.array([p.low for p in self.parameters], dtype=np.float64)
+
+    @property
+    def high(self) -> np.ndarray:
+        return np.array([p.high for p in self.parameters], dtype=np.float64)
+
+    def with_mapping(self, mapping: GeneMapping) -> MorphologySpec:
+        return MorphologySpec(self.name, self.parameters, mapping)
+
+    # -- genes <-> sizes --------------------------------------------------------------------------
+    def genes_to_body(self, genes: np.ndarray | Sequence[float]) -> np.ndarray:
+        """Map genes (``(..., dim)``) to physical sizes (``(..., dim)``), always within bounds."""
+        genes = np.asarray(genes, dtype=np.float64)
+        self._check_last_dim(genes, "genes")
+        original, low, high = self.original, self.low, self.high
+        if self.mapping == "tanh":
+            t = np.tanh(genes)
+            body = original + np.where(t >= 0, high - original, original - low) * t
+        else:
+            body = original * np.exp(np.clip(genes, -50.0, 50.0))
+        return np.clip(body, low, high)
+
+    def body_to_genes(self, body: np.ndarray | Sequence[float]) -> np.ndarray:
+        """Inverse of :meth:`genes_to_body` (bounds map to large finite genes)."""
+        body = self.validate(body)
+        original, low, high = self.original, self.low, self.high
+        if self.mapping == "tanh":
+            span = np.where(body >= original, high - original, original - low)
+            t = np.clip((body - original) / span, -1 + 1e-12, 1 - 1e-12)
+            return np.arctanh(t)
+        return np.log(body / original)
+
+    def normalize(self, body: np.ndarray) -> np.ndarray:
+        """Body relative to its original (``body / original - 1``), for policy inputs."""
+        return np.asarray(body, dtype=np.float64) / self.original - 1.0
+
+    # -- validation and naming -------------------------------------------------------------------
+    def validate(self, body: np.ndarray | Sequence[float] | Mapping[str, float]) -> np.ndarray:
+        """Return ``body`` as an array in spec order, or raise ``ValueError`` naming the problem."""
+        if isinstance(body, Mapping):
+            body = self.from_dict(body)
+        body = np.asarray(body, dtype=np.float64)
+        self._check_last_dim(body, "body")
+        flat = body.reshape(-1, self.dim)
+        for j, p in enumerate(self.parameters):
+            column = flat[:, j]
+            if not np.all(np.isfinite(column)):
+                raise ValueError(f"body parameter {p.name!r} is not finite: {column.tolist()}")
+            # a relative tolerance absorbs float32 round trips through tensordicts
+            tol = 1e-5 * max(abs(p.low), abs(p.high))
+            bad = (column < p.low - tol) | (column > p.high + tol)
+            if np.any(bad):
+                raise ValueError(
+                    f"body parameter {p.name!r}={column[bad][0]:g} outside its bounds "
+                    f"[{p.low:g}, {p.high:g}]"
+                )
+        return np.clip(body, self.low, self.high)
+
+    def from_dict(self, values: Mapping[str, float]) -> np.ndarray:
+        """Array in spec order from ``{name: value}``; missing names keep their original value."""
+        unknown = set(values) - set(self.names)
+        if unknown:
+            raise ValueError(
+                f"unknown body parameter(s) {sorted(unknown)} for morphology {self.name!r}; "
+                f"expected a subset of {list(self.names)}"
+            )
+        return np.array(
+            [float(values.get(p.name, p.original)) for p in self.parameters], dtype=np.float64
+        )
+
+    def as_dict(self, body: np.ndarray | Sequence[float]) -> dict[str, float]:
+        """``{name: value}`` for one body in spec order."""
+        body = np.asarray(body, dtype=np.float64).reshape(self.dim)
+        return {name: float(v) for name, v in zip(self.names, body, strict=True)}
+
+    def full_body(self, body: np.ndarray | Sequence[float] | None = None) -> dict[str, float]:
+        """Every walker quantity: the spec's values where given, the stock ones elsewhere."""
+        values = dict(WALKER_DEFAULTS)
+        if body is not None:
+            values.update(self.as_dict(self.validate(body)))
+        return values
+
+    def _check_last_dim(self, array: np.ndarray, what: str) -> None:
+        if array.ndim == 0 or array.shape[-1] != self.dim:
+            raise ValueError(
+                f"{what} has shape {tuple(array.shape)}; morphology {self.name!r} expects "
+                f"{self.dim} values {list(self.names)} in its last dimension"
+            )
+
+
+def _relative_spec(name: str, names: Iterable[str], fraction: float = 0.75) -> MorphologySpec:
+    return MorphologySpec(name, tuple(BodyParameter.relative(n, fraction) for n in names))
+
+
+#: The reference: the width and height of the 4 leg segments, each within ±75 % of stock.
+LEGS = _relative_spec("legs", LEG_SIZE_NAMES)
+#: The 8 leg sizes plus the hull's size (uniform scale, ±50 %) and the legs' density (±75 %).
+LEGS_HULL_DENSITY = MorphologySpec(
+    "legs_hull_density",
+    LEGS.parameters
+    + (BodyParameter.relative("hull_scale", 0.5), BodyParameter.relative("leg_density", 0.75)),
+)
+#: No evolvable body: the stock walker, for policy-only baselines.
+FIXED = MorphologySpec("fixed", ())
+
+_SPECS = {spec.name: spec for spec in (LEGS, LEGS_HULL_DENSITY, FIXED)}
+
+
+def get_spec(name: str, mapping: GeneMapping = "tanh") -> MorphologySpec:
+    """A built-in morphology spec by name, with the chosen gene mapping."""
+    if name not in _SPECS:
+        raise ValueError(f"unknown morphology {name!r}; expected one of {sorted(_SPECS)}")
+    return _SPECS[name].with_mapping(mapping)
+
+
+def available_specs() -> list[str]:
+    return sorted(_SPECS)
+
+
+# -- derived body quantities (physical units), shared by augmentations, logs and plots ------------
+def leg_vector(body: Mapping[str, float], leg: str) -> np.ndarray:
+    """``[top_w, top_h, bottom_w, bottom_h]`` of one leg (``"leg1"`` or ``"leg2"``)."""
+    return np.array(
+        [np.asarray(body[f"{leg}_{s}_{d}"], dtype=np.float64) for s in SEGMENT_NAMES for d in "wh"]
+    )
+
+
+def leg_area(body: Mapping[str, float]) -> float | np.ndarray:
+    """Total area of the 4 leg segments in px^2 (stock: 979.2)."""
+    return sum(
+        np.asarray(body[f"{leg}_{s}_w"]) * np.asarray(body[f"{leg}_{s}_h"])
+        for leg in LEG_NAMES
+        for s in SEGMENT_NAMES
+    )
+
+
+def leg_heights(body: Mapping[str, float]) -> tuple[float, float]:
+    """Total height (top + bottom) of leg1 and leg2 in px."""
+    return tuple(
+        np.asarray(body[f"{leg}_top_h"]) + np.asarray(body[f"{leg}_bottom_h"]) for leg in LEG_NAMES
+    )
+
+
+def shorter_leg_height(body: Mapping[str, float]) -> float | np.ndarray:
+    """Height of the shorter leg in px (stock: 68)."""
+    h1, h2 = leg_heights(body)
+    return np.minimum(h1, h2)
+
+
+def asymmetry(body: Mapping[str, float]) -> float | np.ndarray:
+    """``|| (v_l - v_r) / v_l ||_2`` over the 4 leg sizes (seed Algorithm 1 before rho)."""
+    left, right = leg_vector(body, "leg1"), leg_vector(body, "leg2")
+    return np.sqrt(np.sum(((left - right) / left) ** 2, axis=0))
+
+
+STOCK_LEG_AREA = float(leg_area(WALKER_DEFAULTS))
+STOCK_SHORTER_LEG_HEIGHT = float(shorter_leg_height(WALKER_DEFAULTS))
