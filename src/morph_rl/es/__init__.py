@@ -1,0 +1,45 @@
+"""Evolution strategies over a flat genome (policy weights followed by body genes).
+
+All strategies maximize ``fitness`` through one ask/tell surface (:class:`Strategy`) and
+are looked up by name (:func:`make_strategy`, :func:`available_strategies`):
+
+- ``"pepg"``: :class:`PEPG`, the reference method (Sehnke et al. 2010, as in estool), with
+  per-:class:`ParamGroup` sigmas and optimizers; its update is :class:`PEPGLoss`.
+- ``"openes"``: :class:`OpenES`, single-sigma OpenAI-ES as in estool.
+- ``"cmaes"``: :class:`CMAES`, a wrapper of the ``cmaes`` package.
+"""
+
+from __future__ import annotations
+
+from morph_rl.es.base import (
+    Elite,
+    ParamGroup,
+    Strategy,
+    available_strategies,
+    groups_from_sizes,
+    make_strategy,
+    register_strategy,
+)
+from morph_rl.es.benchmark import es_overhead
+from morph_rl.es.cmaes_strategy import CMAES
+from morph_rl.es.openes import OpenES
+from morph_rl.es.pepg import PEPG, PEPGDistribution, PEPGLoss
+from morph_rl.es.shaping import centered_ranks, weight_decay_penalty
+
+__all__ = [
+    "CMAES",
+    "PEPG",
+    "Elite",
+    "OpenES",
+    "PEPGDistribution",
+    "PEPGLoss",
+    "ParamGroup",
+    "Strategy",
+    "available_strategies",
+    "centered_ranks",
+    "es_overhead",
+    "groups_from_sizes",
+    "make_strategy",
+    "register_strategy",
+    "weight_decay_penalty",
+]

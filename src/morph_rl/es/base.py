@@ -1,0 +1,609 @@
+"""The ask/tell surface shared by all evolution strategies, and the strategy registry.
+
+Every strategy MAXIMIZES ``fitness``. A generation is::
+
+    solutions = strategy.ask()          # (population_size, num_params), float64
+    fitness = evaluate(solutions)       # (population_size,), higher is better
+    metrics = strategy.tell(fitness)    # dict of "es/..." floats
+
+The base class owns validation, the random generator, non-finite fitness handling,
+best-so-far tracking, the generation counter, the generic metrics and the state dict;
+a strategy only implements ``_ask`` / ``_tell`` and its own state.
+"""
+
+from __future__ import annotations
+
+import abc
+import copy
+import logging
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal, TypeVar
+
+import torch
+from torch import Tensor
+
+from morph_rl.es.shaping import centered_ranks, weight_decay_penalty
+
+__all__ = [
+    "Elite",
+    "ParamGroup",
+    "Strategy",
+    "available_strategies",
+    "groups_from_sizes",
+    "make_strategy",
+    "register_strategy",
+]
+
+logger = logging.getLogger(__name__)
+
+DTYPE = torch.float64
+
+
+@dataclass
+class ParamGroup:
+    """A named contiguous slice ``[start, stop)`` of the genome with its own hyper-parameters.
+
+    The defaults are the values David Ha trained BipedalWalker bodies and policies with
+    (PEPG in ``estool``/``astool``). Strategies that have a single global schedule
+    (OpenES, CMA-ES) only use the slice for per-group metrics.
+
+    Args:
+        name: group name, used in parameter and metric names (``es/<name>/...``).
+        start: first genome index of the group.
+        stop: one past the last genome index of the group.
+        sigma_init: initial per-parameter standard deviation.
+        learning_rate: learning rate of the mean's optimizer.
+        learning_rate_decay: multiplicative learning-rate decay per generation (1 = none).
+        learning_rate_limit: the decay stops once the learning rate is at or below this.
+        sigma_alpha: learning rate of the sigma update (0 disables sigma adaptation).
+        sigma_decay: multiplicative sigma decay per generation, applied where sigma > sigma_limit.
+        sigma_limit: sigma is not decayed below this value.
+        sigma_max_change: the adaptive sigma update is clipped to +/- this fraction of sigma.
+        optimizer: optimizer of the mean, ``"adam"`` or ``"sgd"`` (with momentum).
+        beta1: Adam's first-moment decay.
+        beta2: Adam's second-moment decay.
+        momentum: SGD momentum (used with ``optimizer="sgd"``).
+    """
+
+    name: str
+    start: int
+    stop: int
+    sigma_init: float = 0.10
+    learning_rate: float = 0.01
+    learning_rate_decay: float = 1.0
+    learning_rate_limit: float = 0.001
+    sigma_alpha: float = 0.20
+    sigma_decay: float = 0.9995
+    sigma_limit: float = 0.02
+    sigma_max_change: float = 0.2
+    optimizer: Literal["adam", "sgd"] = "adam"
+    beta1: float = 0.99
+    beta2: float = 0.999
+    momentum: float = 0.9
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name or any(c in self.name for c in "./ "):
+            raise ValueError(
+                f"ParamGroup name={self.name!r} must be a non-empty string without '.', '/' or spaces"
+            )
+        if self.start < 0:
+            raise ValueError(f"ParamGroup {self.name!r}: start={self.start} must be >= 0")
+        if self.stop <= self.start:
+            raise ValueError(
+                f"ParamGroup {self.name!r}: stop={self.stop} must be > start={self.start}"
+            )
+        rules = [
+            ("sigma_init", self.sigma_init > 0, "> 0"),
+            ("learning_rate", self.learning_rate >= 0, ">= 0"),
+            ("learning_rate_decay", 0 < self.learning_rate_decay <= 1, "in (0, 1]"),
+            ("learning_rate_limit", self.learning_rate_limit >= 0, ">= 0"),
+            ("sigma_alpha", self.sigma_alpha >= 0, ">= 0"),
+            ("sigma_decay", 0 < self.sigma_decay <= 1, "in (0, 1]"),
+            ("sigma_limit", self.sigma_limit >= 0, ">= 0"),
+            ("sigma_max_change", 0 < self.sigma_max_change < 1, "in (0, 1)"),
+            ("beta1", 0 <= self.beta1 < 1, "in [0, 1)"),
+            ("beta2", 0 <= self.beta2 < 1, "in [0, 1)"),
+            ("momentum", 0 <= self.momentum < 1, "in [0, 1)"),
+        ]
+        for field, ok, expected in rules:
+            value = getattr(self, field)
+            if not ok or not math.isfinite(value):
+                raise ValueError(f"ParamGroup {self.name!r}: {field}={value} must be {expected}")
+        if self.optimizer not in ("adam", "sgd"):
+            raise ValueError(
+                f"ParamGroup {self.name!r}: optimizer={self.optimizer!r} must be 'adam' or 'sgd'"
+            )
+
+    @property
+    def size(self) -> int:
+        """Number of genome entries in the group."""
+        return self.stop - self.start
+
+    @property
+    def slice(self) -> slice:
+        """The group's slice of the genome."""
+        return slice(self.start, self.stop)
+
+
+def groups_from_sizes(
+    sizes: Mapping[str, int], overrides: Mapping[str, Mapping[str, Any]] | None = None
+) -> list[ParamGroup]:
+    """Build consecutive :class:`ParamGroup` s from ordered sizes.
+
+    Args:
+        sizes: group name -> number of parameters, in genome order
+            (e.g. ``{"policy": 2804, "body": 8}``).
+        overrides: group name -> keyword arguments for that group's :class:`ParamGroup`.
+
+    Returns:
+        Groups tiling ``[0, sum(sizes))``.
+
+    Examples:
+        >>> [g.slice for g in groups_from_sizes({"policy": 3, "body": 2})]
+        [slice(0, 3, None), slice(3, 5, None)]
+    """
+    overrides = dict(overrides or {})
+    unknown = set(overrides) - set(sizes)
+    if unknown:
+        raise ValueError(f"overrides for unknown groups {sorted(unknown)}; groups: {list(sizes)}")
+    groups, start = [], 0
+    for name, size in sizes.items():
+        groups.append(ParamGroup(name, start, start + int(size), **overrides.get(name, {})))
+        start += int(size)
+    return groups
+
+
+@dataclass(frozen=True)
+class Elite:
+    """A sampled genome with its fitness.
+
+    Args:
+        genome: the parameters, shape ``(num_params,)``.
+        fitness: its fitness as passed to :meth:`Strategy.tell`.
+        raw_fitness: its raw (unshaped) fitness when one was given, else ``None``.
+        generation: the generation (0-based) it was sampled in.
+    """
+
+    genome: Tensor
+    fitness: float
+    raw_fitness: float | None
+    generation: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain-dict form for state dicts."""
+        return {
+            "genome": self.genome.clone(),
+            "fitness": self.fitness,
+            "raw_fitness": self.raw_fitness,
+            "generation": self.generation,
+        }
+
+    @classmethod
+    def from_dict(cls, state: Mapping[str, Any] | None) -> Elite | None:
+        """Inverse of :meth:`to_dict` (``None`` passes through)."""
+        if state is None:
+            return None
+        return cls(
+            genome=state["genome"].clone(),
+            fitness=float(state["fitness"]),
+            raw_fitness=None if state["raw_fitness"] is None else float(state["raw_fitness"]),
+            generation=int(state["generation"]),
+        )
+
+
+def _validate_groups(num_params: int, groups: Sequence[ParamGroup] | None) -> list[ParamGroup]:
+    if groups is None:
+        return [ParamGroup("all", 0, num_params)]
+    groups = list(groups)
+    if not groups:
+        raise ValueError("groups must be None or a non-empty sequence of ParamGroup")
+    for g in groups:
+        if not isinstance(g, ParamGroup):
+            raise ValueError(f"groups must contain ParamGroup instances, got {type(g).__name__}")
+    names = [g.name for g in groups]
+    if len(set(names)) != len(names):
+        raise ValueError(f"group names must be unique, got {names}")
+    groups = sorted(groups, key=lambda g: g.start)
+    position = 0
+    for g in groups:
+        if g.start < position:
+            raise ValueError(
+                f"groups overlap: {g.name!r} starts at {g.start} but the previous group ends at {position}"
+            )
+        if g.start > position:
+            raise ValueError(
+                f"groups must tile [0, {num_params}): indices [{position}, {g.start}) are not covered"
+            )
+        position = g.stop
+    if position != num_params:
+        raise ValueError(
+            f"groups must tile [0, num_params={num_params}) exactly, but they end at {position}"
+        )
+    return groups
+
+
+class Strategy(abc.ABC):
+    """Base class of the evolution strategies: one ask/tell surface, fitness maximized.
+
+    With antithetic sampling, member ``i`` and member ``i + population_size // 2`` are the
+    pair ``mu + eps_i`` / ``mu - eps_i``; :meth:`pair_index` gives each member's pair id so
+    that callers can give both members of a pair the same environment seeds (common random
+    numbers).
+
+    Args:
+        num_params: genome length.
+        population_size: members per generation (>= 2, even with antithetic sampling).
+        groups: named slices of the genome with their own hyper-parameters; ``None`` means
+            one group ``"all"`` with the :class:`ParamGroup` defaults. They must tile
+            ``[0, num_params)`` without gaps or overlap.
+        init_mu: initial mean, shape ``(num_params,)``; zeros by default.
+        seed: seed of the strategy's own :class:`torch.Generator`, the only randomness used.
+        weight_decay: coefficient of the L2 fitness penalty (0 disables it).
+        rank_fitness: whether to replace fitness by centred ranks before the update.
+        antithetic: whether to sample mirrored pairs.
+    """
+
+    name: ClassVar[str] = ""
+
+    def __init__(
+        self,
+        num_params: int,
+        *,
+        population_size: int,
+        groups: Sequence[ParamGroup] | None = None,
+        init_mu: Tensor | None = None,
+        seed: int = 0,
+        weight_decay: float = 0.005,
+        rank_fitness: bool = True,
+        antithetic: bool = True,
+    ) -> None:
+        if isinstance(num_params, bool) or not isinstance(num_params, int) or num_params < 1:
+            raise ValueError(f"num_params={num_params!r} must be a positive int")
+        if (
+            isinstance(population_size, bool)
+            or not isinstance(population_size, int)
+            or population_size < 2
+        ):
+            raise ValueError(f"population_size={population_size!r} must be an int >= 2")
+        if antithetic and population_size % 2:
+            raise ValueError(
+                f"population_size={population_size} must be even with antithetic sampling"
+            )
+        if not math.isfinite(weight_decay) or weight_decay < 0:
+            raise ValueError(f"weight_decay={weight_decay} must be finite and >= 0")
+        self.num_params = num_params
+        self.population_size = population_size
+        self.groups: list[ParamGroup] = _validate_groups(num_params, groups)
+        if init_mu is None:
+            init_mu = torch.zeros(num_params, dtype=DTYPE)
+        else:
+            init_mu = torch.as_tensor(init_mu, dtype=DTYPE).detach().clone()
+            if init_mu.shape != (num_params,):
+                raise ValueError(
+                    f"init_mu must have shape ({num_params},), got {tuple(init_mu.shape)}"
+                )
+            if not torch.isfinite(init_mu).all():
+                raise ValueError("init_mu must be finite")
+        self._init_mu = init_mu
+        self.seed = int(seed)
+        self.weight_decay = float(weight_decay)
+        self.rank_fitness = bool(rank_fitness)
+        self.antithetic = bool(antithetic)
+        self.generator = torch.Generator().manual_seed(self.seed)
+        self._generation = 0
+        self._pending: Tensor | None = None
+        self._best_ever: Elite | None = None
+        self._generation_best: Elite | None = None
+
+    # ------------------------------------------------------------------ subclass hooks
+    @abc.abstractmethod
+    def _ask(self) -> Tensor:
+        """Sample the population, shape ``(population_size, num_params)``, dtype float64."""
+
+    @abc.abstractmethod
+    def _tell(self, solutions: Tensor, fitness: Tensor) -> dict[str, float]:
+        """Update the search distribution from finite fitness; return extra metrics."""
+
+    @abc.abstractmethod
+    def _strategy_state_dict(self) -> dict[str, Any]:
+        """The strategy's own state (distribution, optimizers, pending samples)."""
+
+    @abc.abstractmethod
+    def _load_strategy_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Inverse of :meth:`_strategy_state_dict`."""
+
+    @property
+    @abc.abstractmethod
+    def mu(self) -> Tensor:
+        """The distribution mean, shape ``(num_params,)``: the genome one would deploy."""
+
+    @property
+    @abc.abstractmethod
+    def sigma(self) -> Tensor:
+        """Per-parameter standard deviation, shape ``(num_params,)``."""
+
+    def _group_metrics(self, group: ParamGroup) -> dict[str, float]:
+        """Strategy-specific per-group metrics (e.g. the current learning rate)."""
+        return {}
+
+    # ------------------------------------------------------------------ public surface
+    @property
+    def generation(self) -> int:
+        """Number of completed generations (``tell`` calls)."""
+        return self._generation
+
+    @property
+    def best_ever(self) -> Elite | None:
+        """The best sampled member so far (by fitness), ``None`` before the first ``tell``."""
+        return self._best_ever
+
+    @property
+    def generation_best(self) -> Elite | None:
+        """The best member of the last told generation (estool's "current parameters")."""
+        return self._generation_best
+
+    @property
+    def num_pairs(self) -> int:
+        """Number of distinct environment-seed groups: ``population_size // 2`` if antithetic."""
+        return self.population_size // 2 if self.antithetic else self.population_size
+
+    def pair_index(self) -> Tensor:
+        """Pair id of every member, shape ``(population_size,)``, values in ``[0, num_pairs)``.
+
+        Members with the same id are mirrored samples (``i`` and ``i + population_size // 2``)
+        and should be evaluated on the same environment seeds.
+        """
+        return torch.arange(self.population_size) % self.num_pairs
+
+    def ask(self) -> Tensor:
+        """Sample a new population.
+
+        Calling ``ask`` again before ``tell`` discards the pending population.
+
+        Returns:
+            Solutions, shape ``(population_size, num_params)``, dtype float64.
+        """
+        solutions = self._ask()
+        if solutions.shape != (self.population_size, self.num_params):
+            raise RuntimeError(
+                f"{type(self).__name__}._ask returned shape {tuple(solutions.shape)}, "
+                f"expected {(self.population_size, self.num_params)}"
+            )
+        self._pending = solutions.detach()
+        return self._pending.clone()
+
+    def shape_fitness(self, fitness: Tensor, solutions: Tensor) -> Tensor:
+        """The configured fitness pipeline: centred ranks (if ``rank_fitness``) plus the
+        weight-decay penalty on the sampled solutions (if ``weight_decay > 0``).
+
+        Args:
+            fitness: finite fitness, shape ``(population_size,)``.
+            solutions: the population it was measured on.
+
+        Returns:
+            The shaped fitness, shape ``(population_size,)``, float64.
+        """
+        shaped = centered_ranks(fitness) if self.rank_fitness else fitness.to(DTYPE).clone()
+        if self.weight_decay > 0:
+            shaped = shaped + weight_decay_penalty(self.weight_decay, solutions)
+        return shaped
+
+    def tell(self, fitness: Tensor, raw_fitness: Tensor | None = None) -> dict[str, float]:
+        """Update the search distribution from the population's fitness.
+
+        NaN and ``-inf`` fitness count as the worst (replaced by the lowest finite value
+        minus 1), ``+inf`` as the best (highest finite value plus 1); a warning is logged.
+
+        Args:
+            fitness: fitness of every member of the last :meth:`ask`, shape
+                ``(population_size,)``; higher is better.
+            raw_fitness: optional unshaped returns of the same members, only tracked.
+
+        Returns:
+            Metrics, all named ``es/...``.
+        """
+        if self._pending is None:
+            raise RuntimeError("tell() called without a pending population: call ask() first")
+        fitness = self._check_fitness("fitness", fitness)
+        if raw_fitness is not None:
+            raw_fitness = self._check_fitness("raw_fitness", raw_fitness)
+        solutions = self._pending
+        clean, valid = self._clean_fitness(fitness)
+
+        metrics: dict[str, float] = {}
+        if valid.any():
+            best = int(torch.argmax(clean))
+            elite = Elite(
+                genome=solutions[best].clone(),
+                fitness=float(fitness[best]),
+                raw_fitness=None if raw_fitness is None else float(raw_fitness[best]),
+                generation=self._generation,
+            )
+            self._generation_best = elite
+            if self._best_ever is None or elite.fitness > self._best_ever.fitness:
+                self._best_ever = elite
+            valid_fitness = fitness[valid & torch.isfinite(fitness)]
+            if valid_fitness.numel():
+                metrics["es/fitness_mean"] = float(valid_fitness.mean())
+                metrics["es/fitness_std"] = float(valid_fitness.std(unbiased=False))
+                metrics["es/fitness_worst"] = float(valid_fitness.min())
+            metrics["es/fitness_best"] = elite.fitness
+        metrics["es/num_invalid_fitness"] = float((~torch.isfinite(fitness)).sum())
+        if raw_fitness is not None:
+            finite_raw = raw_fitness[torch.isfinite(raw_fitness)]
+            if finite_raw.numel():
+                metrics["es/raw_fitness_mean"] = float(finite_raw.mean())
+                metrics["es/raw_fitness_max"] = float(finite_raw.max())
+            if self._generation_best is not None and self._generation_best.raw_fitness is not None:
+                metrics["es/raw_fitness_best"] = self._generation_best.raw_fitness
+
+        mu_before = self.mu
+        metrics.update(self._tell(solutions, clean))
+        self._pending = None
+        self._generation += 1
+
+        mu, sigma = self.mu, self.sigma
+        metrics["es/generation"] = float(self._generation)
+        if self._best_ever is not None:
+            metrics["es/best_ever_fitness"] = self._best_ever.fitness
+            if self._best_ever.raw_fitness is not None:
+                metrics["es/best_ever_raw_fitness"] = self._best_ever.raw_fitness
+        metrics.update(_summary("es", mu, mu_before, sigma))
+        if len(self.groups) > 1:
+            for g in self.groups:
+                metrics.update(
+                    _summary(f"es/{g.name}", mu[g.slice], mu_before[g.slice], sigma[g.slice])
+                )
+        for g in self.groups:
+            metrics.update({f"es/{g.name}/{k}": v for k, v in self._group_metrics(g).items()})
+        return metrics
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit-for-bit (a deep copy; ``torch.save``-able)."""
+        state = {
+            "strategy": self.name or type(self).__name__,
+            "num_params": self.num_params,
+            "population_size": self.population_size,
+            "generation": self._generation,
+            "generator_state": self.generator.get_state(),
+            "pending": self._pending,
+            "best_ever": None if self._best_ever is None else self._best_ever.to_dict(),
+            "generation_best": (
+                None if self._generation_best is None else self._generation_best.to_dict()
+            ),
+            "strategy_state": self._strategy_state_dict(),
+        }
+        return copy.deepcopy(state)
+
+    def load_state_dict(self, state_dict: Mapping[str, Any]) -> None:
+        """Restore a :meth:`state_dict` into a strategy built with the same arguments.
+
+        Args:
+            state_dict: the output of :meth:`state_dict` of the same strategy type.
+        """
+        state = copy.deepcopy(dict(state_dict))
+        expected = self.name or type(self).__name__
+        if state["strategy"] != expected:
+            raise ValueError(f"state_dict is for strategy {state['strategy']!r}, not {expected!r}")
+        for key in ("num_params", "population_size"):
+            if state[key] != getattr(self, key):
+                raise ValueError(
+                    f"state_dict has {key}={state[key]}, this strategy has {getattr(self, key)}"
+                )
+        self._generation = int(state["generation"])
+        self.generator.set_state(state["generator_state"])
+        self._pending = state["pending"]
+        self._best_ever = Elite.from_dict(state["best_ever"])
+        self._generation_best = Elite.from_dict(state["generation_best"])
+        self._load_strategy_state_dict(state["strategy_state"])
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(num_params={self.num_params}, "
+            f"population_size={self.population_size}, groups={[g.name for g in self.groups]}, "
+            f"generation={self._generation})"
+        )
+
+    # ------------------------------------------------------------------ helpers
+    def _check_fitness(self, name: str, value: Tensor) -> Tensor:
+        value = torch.as_tensor(value, dtype=DTYPE).detach()
+        if value.shape != (self.population_size,):
+            raise ValueError(
+                f"{name} must have shape ({self.population_size},), got {tuple(value.shape)}"
+            )
+        return value
+
+    def _clean_fitness(self, fitness: Tensor) -> tuple[Tensor, Tensor]:
+        """Replace non-finite fitness; return (clean, valid) where valid excludes NaN/-inf."""
+        finite = torch.isfinite(fitness)
+        valid = ~torch.isnan(fitness) & (fitness != -math.inf)
+        if finite.all():
+            return fitness, valid
+        n_nan = int(torch.isnan(fitness).sum())
+        n_inf = int((~finite).sum()) - n_nan
+        logger.warning(
+            "generation %d: %d NaN and %d infinite fitness values; NaN/-inf are ranked worst, "
+            "+inf best",
+            self._generation,
+            n_nan,
+            n_inf,
+        )
+        if finite.any():
+            low = fitness[finite].min() - 1.0
+            high = fitness[finite].max() + 1.0
+        else:
+            low, high = torch.tensor(0.0, dtype=DTYPE), torch.tensor(1.0, dtype=DTYPE)
+        clean = torch.where(valid, fitness, low)
+        clean = torch.where(fitness == math.inf, high, clean)
+        return clean, valid
+
+
+def _summary(prefix: str, mu: Tensor, mu_before: Tensor, sigma: Tensor) -> dict[str, float]:
+    return {
+        f"{prefix}/sigma_mean": float(sigma.mean()),
+        f"{prefix}/sigma_min": float(sigma.min()),
+        f"{prefix}/sigma_max": float(sigma.max()),
+        f"{prefix}/mu_norm": float(mu.norm()),
+        # The seed paper's "evolution speed": L2 norm of the mean's change this generation.
+        f"{prefix}/mu_change_norm": float((mu - mu_before).norm()),
+    }
+
+
+def _warn_ignored_group_settings(strategy: Strategy) -> None:
+    """Log when per-group hyper-parameters are set on a strategy with one global schedule."""
+    custom = [g.name for g in strategy.groups if g != ParamGroup(g.name, g.start, g.stop)]
+    if custom:
+        logger.warning(
+            "%s uses one global schedule; the per-group hyper-parameters of %s are ignored "
+            "(groups only name metrics here)",
+            type(strategy).__name__,
+            custom,
+        )
+
+
+# ---------------------------------------------------------------------- registry
+_REGISTRY: dict[str, type[Strategy]] = {}
+
+S = TypeVar("S", bound=type[Strategy])
+
+
+def register_strategy(name: str) -> Callable[[S], S]:
+    """Class decorator adding a :class:`Strategy` subclass to the registry under ``name``.
+
+    Args:
+        name: the lookup name used by :func:`make_strategy`.
+    """
+
+    def decorator(cls: S) -> S:
+        if name in _REGISTRY and _REGISTRY[name] is not cls:
+            raise ValueError(f"strategy name {name!r} is already registered to {_REGISTRY[name]}")
+        if not (isinstance(cls, type) and issubclass(cls, Strategy)):
+            raise TypeError(f"{cls!r} is not a Strategy subclass")
+        cls.name = name
+        _REGISTRY[name] = cls
+        return cls
+
+    return decorator
+
+
+def available_strategies() -> list[str]:
+    """Sorted names of the registered strategies."""
+    return sorted(_REGISTRY)
+
+
+def make_strategy(name: str, num_params: int, **kwargs: Any) -> Strategy:
+    """Build a registered strategy by name.
+
+    Args:
+        name: a name from :func:`available_strategies`.
+        num_params: genome length.
+        **kwargs: constructor arguments of that strategy (``population_size`` is required).
+
+    Returns:
+        The strategy instance.
+    """
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown strategy {name!r}; available: {available_strategies()}")
+    return _REGISTRY[name](num_params, **kwargs)

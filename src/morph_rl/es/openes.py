@@ -1,0 +1,161 @@
+"""OpenAI-ES (Salimans et al. 2017) as David Ha's estool implements it (``OpenES``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from morph_rl.es.base import (
+    DTYPE,
+    ParamGroup,
+    Strategy,
+    _warn_ignored_group_settings,
+    register_strategy,
+)
+
+__all__ = ["OpenES"]
+
+
+@register_strategy("openes")
+class OpenES(Strategy):
+    """Isotropic Gaussian ES with a single scalar sigma and Adam on the mean.
+
+    Per generation: ``x = mu + sigma * eps`` with ``eps ~ N(0, I)`` (mirrored if
+    antithetic); fitness shaping (centred ranks, weight decay); the shaped fitness is
+    z-scored, ``g = eps^T z / (population_size * sigma)``, and Adam minimizes ``-g`` (the
+    gradient is written into ``mu.grad`` directly, no surrogate needed); then sigma and the
+    learning rate decay geometrically down to their limits. Defaults are estool's.
+
+    ``groups`` only name per-group metrics here: the schedule is global, and per-group
+    hyper-parameters are ignored (with a warning). Use :class:`~morph_rl.es.pepg.PEPG` for
+    per-group sigmas and optimizers.
+
+    Args:
+        num_params: genome length.
+        population_size: members per generation.
+        groups: genome slices for metrics.
+        init_mu: initial mean (zeros by default).
+        seed: seed of the sampling generator.
+        weight_decay: coefficient of the L2 fitness penalty.
+        rank_fitness: centred-rank shaping before the z-scoring.
+        antithetic: mirrored sampling.
+        sigma_init: initial sigma.
+        sigma_decay: multiplicative sigma decay per generation.
+        sigma_limit: sigma is not decayed below this.
+        learning_rate: Adam learning rate.
+        learning_rate_decay: multiplicative learning-rate decay per generation.
+        learning_rate_limit: the learning rate is not decayed below this.
+        beta1: Adam's first-moment decay (estool: 0.99).
+        beta2: Adam's second-moment decay.
+    """
+
+    def __init__(
+        self,
+        num_params: int,
+        *,
+        population_size: int,
+        groups: Sequence[ParamGroup] | None = None,
+        init_mu: Tensor | None = None,
+        seed: int = 0,
+        weight_decay: float = 0.005,
+        rank_fitness: bool = True,
+        antithetic: bool = True,
+        sigma_init: float = 0.1,
+        sigma_decay: float = 0.999,
+        sigma_limit: float = 0.01,
+        learning_rate: float = 0.01,
+        learning_rate_decay: float = 0.9999,
+        learning_rate_limit: float = 0.001,
+        beta1: float = 0.99,
+        beta2: float = 0.999,
+    ) -> None:
+        # Reuse ParamGroup's validation for the shared hyper-parameter names.
+        ParamGroup(
+            "openes",
+            0,
+            1,
+            sigma_init=sigma_init,
+            sigma_decay=sigma_decay,
+            sigma_limit=sigma_limit,
+            learning_rate=learning_rate,
+            learning_rate_decay=learning_rate_decay,
+            learning_rate_limit=learning_rate_limit,
+            beta1=beta1,
+            beta2=beta2,
+        )
+        super().__init__(
+            num_params,
+            population_size=population_size,
+            groups=groups,
+            init_mu=init_mu,
+            seed=seed,
+            weight_decay=weight_decay,
+            rank_fitness=rank_fitness,
+            antithetic=antithetic,
+        )
+        _warn_ignored_group_settings(self)
+        self.sigma_decay, self.sigma_limit = sigma_decay, sigma_limit
+        self.learning_rate_decay, self.learning_rate_limit = (
+            learning_rate_decay,
+            learning_rate_limit,
+        )
+        self._mu = nn.Parameter(self._init_mu.clone())
+        self._sigma = float(sigma_init)
+        self.optimizer = torch.optim.Adam(
+            [self._mu], lr=learning_rate, betas=(beta1, beta2), eps=1e-8
+        )
+        self._eps: Tensor | None = None
+
+    @property
+    def mu(self) -> Tensor:
+        return self._mu.detach().clone()
+
+    @property
+    def sigma(self) -> Tensor:
+        return torch.full((self.num_params,), self._sigma, dtype=DTYPE)
+
+    def _ask(self) -> Tensor:
+        if self.antithetic:
+            half = torch.randn(
+                self.population_size // 2, self.num_params, generator=self.generator, dtype=DTYPE
+            )
+            self._eps = torch.cat([half, -half])
+        else:
+            self._eps = torch.randn(
+                self.population_size, self.num_params, generator=self.generator, dtype=DTYPE
+            )
+        return self._mu.detach() + self._sigma * self._eps
+
+    def _tell(self, solutions: Tensor, fitness: Tensor) -> dict[str, float]:
+        shaped = self.shape_fitness(fitness, solutions)
+        std = shaped.std(unbiased=False)
+        z = (shaped - shaped.mean()) / (std if std > 0 else 1.0)
+        g = self._eps.T @ z / (self.population_size * self._sigma)
+        self._mu.grad = -g
+        self.optimizer.step()
+        self._mu.grad = None
+        if self._sigma > self.sigma_limit:
+            self._sigma *= self.sigma_decay
+        param_group = self.optimizer.param_groups[0]
+        if param_group["lr"] > self.learning_rate_limit:
+            param_group["lr"] *= self.learning_rate_decay
+        self._eps = None
+        return {"es/learning_rate": float(param_group["lr"]), "es/grad_norm": float(g.norm())}
+
+    def _strategy_state_dict(self) -> dict[str, Any]:
+        return {
+            "mu": self._mu.detach(),
+            "sigma": self._sigma,
+            "optimizer": self.optimizer.state_dict(),
+            "eps": self._eps,
+        }
+
+    def _load_strategy_state_dict(self, state: Mapping[str, Any]) -> None:
+        with torch.no_grad():
+            self._mu.copy_(state["mu"])
+        self._sigma = float(state["sigma"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self._eps = state["eps"]
