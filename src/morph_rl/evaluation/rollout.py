@@ -1,0 +1,266 @@
+"""Worker-side evaluation: run whole episodes of many members through one population env.
+
+This is the hot loop. Every episode (a member and a seed) is a *task*; the env's slots take
+tasks in order and a slot whose episode ends takes the next pending task at once, so the batch
+stays full and TorchRL's per-step cost is shared by all slots until the queue runs dry.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.envs import EnvBase
+
+from morph_rl.augmentations import Augmentation
+from morph_rl.envs.population import make_population_env
+from morph_rl.genome import GenomeLayout
+from morph_rl.policy import make_population_policy
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RewardShaping:
+    """Training-time changes to the episode return used as fitness (the reference's choice).
+
+    Evaluation always reports the plain (raw and augmented) returns; only ``fitness`` is shaped.
+
+    Args:
+        fall_penalty: replaces the fall step's reward (-100) in the fitness; ``None`` keeps it.
+            The reference replaces it by 0 for BipedalWalker training rollouts.
+        solved_bonus: added to the fitness of an episode that ends above ``solved_threshold``
+            (augmented return) without falling (the reference: +100).
+        solved_threshold: the score that counts as solved (300).
+    """
+
+    fall_penalty: float | None = 0.0
+    solved_bonus: float = 100.0
+    solved_threshold: float = 300.0
+
+
+NO_SHAPING = RewardShaping(fall_penalty=None, solved_bonus=0.0)
+
+
+@dataclass(frozen=True)
+class RolloutConfig:
+    """Everything a worker needs to build its env and policy and score genomes.
+
+    Args:
+        layout: the genome layout (policy spec, morphology spec, what evolves).
+        augmentation: the reward augmentation.
+        terrain: ``"bipedal"`` or ``"hardcore"``.
+        num_slots: walkers stepped together by one worker.
+        max_episode_steps: time limit (``None``: stock 1600 / 2000).
+        body_conditioned: append the normalized body to the policy's observation.
+        shaping: training-time fitness shaping.
+    """
+
+    layout: GenomeLayout
+    augmentation: Augmentation = field(default_factory=Augmentation)
+    terrain: str = "bipedal"
+    num_slots: int = 64
+    max_episode_steps: int | None = None
+    body_conditioned: bool = False
+    shaping: RewardShaping = field(default_factory=RewardShaping)
+
+    def make_env(self, num_slots: int | None = None, render_mode: str | None = None) -> EnvBase:
+        return make_population_env(
+            num_slots or self.num_slots,
+            terrain=self.terrain,
+            spec=self.layout.morphology,
+            augmentation=self.augmentation,
+            append_body_to_observation=self.body_conditioned,
+            max_episode_steps=self.max_episode_steps,
+            render_mode=render_mode,
+        )
+
+
+@dataclass
+class EpisodeResults:
+    """Per-episode results, arrays of shape ``(num_members, episodes_per_member)``."""
+
+    returns: np.ndarray  # augmented return
+    raw_returns: np.ndarray  # the env's own reward
+    fitness: np.ndarray  # augmented return with the training shaping
+    lengths: np.ndarray
+    fell: np.ndarray
+    failed: np.ndarray  # a non-finite action, observation or reward: scored as NaN
+
+    @classmethod
+    def empty(cls, members: int, episodes: int) -> EpisodeResults:
+        def z(dtype):
+            return np.zeros((members, episodes), dtype=dtype)
+
+        return cls(z(float), z(float), z(float), z(np.int64), z(bool), z(bool))
+
+    def member_means(self) -> dict[str, np.ndarray]:
+        """Mean over each member's episodes (NaN for a member with a failed episode)."""
+        nan = np.where(self.failed, np.nan, 0.0)
+        return {
+            "return": (self.returns + nan).mean(1),
+            "raw_return": (self.raw_returns + nan).mean(1),
+            "fitness": (self.fitness + nan).mean(1),
+            "length": self.lengths.mean(1),
+            "fell": self.fell.mean(1),
+        }
+
+
+def rollout_episodes(
+    env: EnvBase,
+    policy: torch.nn.Module,
+    body_genes: torch.Tensor,
+    seeds: np.ndarray,
+    shaping: RewardShaping = NO_SHAPING,
+) -> EpisodeResults:
+    """Run ``seeds.shape[1]`` whole episodes for each of ``seeds.shape[0]`` members.
+
+    Args:
+        env: a population env with :class:`~morph_rl.envs.transforms.BodyParams` (genes at
+            ``"body_genes"``) and :class:`~morph_rl.envs.transforms.AugmentReward`.
+        policy: a ``TensorDictModule`` reading ``"observation"`` and ``"member"`` (for example
+            :func:`~morph_rl.policy.make_population_policy`).
+        body_genes: ``(num_members, dim)`` body genes of the members.
+        seeds: ``(num_members, episodes)`` episode seeds.
+        shaping: the training-time fitness shaping.
+
+    An episode's result depends only on its member's weights and body and its seed.
+    """
+    seeds = np.asarray(seeds, dtype=np.int64)
+    members, episodes = seeds.shape
+    results = EpisodeResults.empty(members, episodes)
+    tasks = [(m, e) for m in range(members) for e in range(episodes)]
+    n = env.batch_size[0]
+    dim = body_genes.shape[-1]
+    body_genes = torch.as_tensor(body_genes, dtype=torch.float32).reshape(members, dim)
+
+    slot_task = np.full(n, -1)
+    ret, raw, fit, last, steps = (np.zeros(n) for _ in range(5))
+    failed = np.zeros(n, dtype=bool)
+    pending = iter(range(len(tasks)))
+
+    td = TensorDict(
+        {
+            "done": torch.ones(n, 1, dtype=torch.bool),
+            "episode_seed": torch.zeros(n, dtype=torch.int64),
+            "member": torch.zeros(n, dtype=torch.int64),
+            "body_genes": torch.zeros(n, dim),
+        },
+        batch_size=[n],
+    )
+    free_slots = np.arange(n)
+    while True:
+        # give free slots the next pending tasks
+        assigned = []
+        for slot in free_slots.tolist():
+            task = next(pending, None)
+            if task is None:
+                break
+            slot_task[slot] = task
+            assigned.append(slot)
+        if assigned:
+            td = _reset_slots(env, td, assigned, slot_task, tasks, seeds, body_genes)
+            ret[assigned] = raw[assigned] = last[assigned] = steps[assigned] = 0.0
+            failed[assigned] = False
+        active = slot_task >= 0
+        if not active.any():
+            return results
+
+        policy(td)
+        action = td.get("action")
+        bad = ~torch.isfinite(action).all(-1).numpy()
+        if bad.any():
+            td.set("action", torch.nan_to_num(action, nan=0.0, posinf=0.0, neginf=0.0))
+        td = env.step(td).get("next")
+
+        reward = td.get("reward").numpy()[:, 0].astype(np.float64)
+        raw_reward = td.get("raw_reward").numpy()[:, 0]
+        done = td.get("done").numpy()[:, 0]
+        fell = td.get("fell").numpy()[:, 0]
+        bad |= ~np.isfinite(reward) | ~np.isfinite(td.get("observation").numpy()).all(-1)
+        ret[active] += reward[active]
+        raw[active] += raw_reward[active]
+        last[active] = reward[active]
+        steps[active] += 1
+        failed |= bad & active
+
+        finished = np.flatnonzero(active & (done | failed))
+        for slot in finished.tolist():
+            m, e = tasks[slot_task[slot]]
+            _record(results, m, e, ret[slot], raw[slot], last[slot], steps[slot], fell[slot],
+                    failed[slot], shaping)
+            slot_task[slot] = -1
+        free_slots = finished
+
+
+def _reset_slots(env, td, slots, slot_task, tasks, seeds, body_genes) -> TensorDictBase:
+    """Reset ``slots`` of ``env`` for their newly assigned tasks (a partial ``"_reset"``)."""
+    n = env.batch_size[0]
+    mask = torch.zeros(n, 1, dtype=torch.bool)
+    mask[slots] = True
+    # slots that are not reset keep their entries (the merge keeps the input's values there)
+    member = td.get("member").clone()
+    seed = torch.zeros(n, dtype=torch.int64)
+    genes = torch.zeros(n, body_genes.shape[-1])
+    for slot in slots:
+        m, e = tasks[slot_task[slot]]
+        member[slot] = m
+        seed[slot] = int(seeds[m, e])
+        genes[slot] = body_genes[m]
+    td.set("_reset", mask)
+    td.set("member", member)
+    td.set("episode_seed", seed)
+    td.set("body_genes", genes)
+    return env.reset(td, set_state=True)
+
+
+def _record(results, m, e, ret, raw, last, steps, fell, failed, shaping: RewardShaping) -> None:
+    fitness = ret
+    if fell and shaping.fall_penalty is not None:
+        fitness = ret - last + shaping.fall_penalty
+    elif not fell and ret > shaping.solved_threshold:
+        fitness = ret + shaping.solved_bonus
+    if failed:
+        log.warning("member %d episode %d produced a non-finite value; scored as NaN", m, e)
+    results.returns[m, e] = ret
+    results.raw_returns[m, e] = raw
+    results.fitness[m, e] = fitness
+    results.lengths[m, e] = steps
+    results.fell[m, e] = fell
+    results.failed[m, e] = failed
+
+
+def evaluate_genomes(
+    config: RolloutConfig,
+    genomes: torch.Tensor | np.ndarray,
+    seeds: np.ndarray,
+    env: EnvBase | None = None,
+    shaping: RewardShaping | None = None,
+) -> EpisodeResults:
+    """Score ``genomes`` (``(M, num_params)``) on ``seeds`` (``(M, episodes)``) in this process.
+
+    ``env`` is reused when given (a worker keeps one between generations); else one is made with
+    ``min(num_slots, M * episodes)`` slots.
+    """
+    genomes = torch.as_tensor(np.asarray(genomes), dtype=torch.float64)
+    seeds = np.asarray(seeds, dtype=np.int64)
+    if genomes.ndim != 2 or seeds.ndim != 2 or seeds.shape[0] != genomes.shape[0]:
+        raise ValueError(
+            f"genomes {tuple(genomes.shape)} and seeds {seeds.shape} must be (M, D) and (M, E)"
+        )
+    weights, genes = config.layout.split(genomes)
+    policy_spec = config.layout.policy
+    policy = make_population_policy(policy_spec, weights.float())
+    own_env = env is None
+    if own_env:
+        env = config.make_env(min(config.num_slots, seeds.size))
+    try:
+        return rollout_episodes(
+            env, policy, genes.float(), seeds, config.shaping if shaping is None else shaping
+        )
+    finally:
+        if own_env:
+            env.close()

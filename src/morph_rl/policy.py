@@ -1,0 +1,171 @@
+"""The controller: the seed's MLP, as flat weights, for one member or a whole population chunk.
+
+Flat weight layout (estool's): for each layer, the ``(in, out)`` weight matrix row-major, then
+its bias. The default 24 -> 40 -> 40 -> 4 tanh network has 2804 weights.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+Activation = Literal["tanh", "relu", "elu", "identity"]
+_TORCH_ACTIVATIONS = {
+    "tanh": torch.tanh,
+    "relu": torch.relu,
+    "elu": torch.nn.functional.elu,
+    "identity": lambda x: x,
+}
+_NUMPY_ACTIVATIONS = {
+    "tanh": np.tanh,
+    "relu": lambda x: np.maximum(x, 0.0),
+    "elu": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))),
+    "identity": lambda x: x,
+}
+
+
+@dataclass(frozen=True)
+class MLPSpec:
+    """Sizes and activations of the policy network.
+
+    Args:
+        obs_dim: observation size (24 for the walker, plus the body size when body-conditioned).
+        action_dim: action size (4).
+        hidden: hidden layer sizes (the seed: ``(40, 40)``).
+        activation: hidden activation.
+        output_activation: output activation (``tanh`` keeps actions in [-1, 1]).
+    """
+
+    obs_dim: int = 24
+    action_dim: int = 4
+    hidden: tuple[int, ...] = field(default=(40, 40))
+    activation: Activation = "tanh"
+    output_activation: Activation = "tanh"
+
+    def __post_init__(self) -> None:
+        sizes = (self.obs_dim, self.action_dim, *self.hidden)
+        if any(int(s) != s or s < 1 for s in sizes):
+            raise ValueError(f"MLP sizes must be positive integers, got {sizes}")
+        for name in (self.activation, self.output_activation):
+            if name not in _TORCH_ACTIVATIONS:
+                raise ValueError(f"activation {name!r}; expected one of {sorted(_TORCH_ACTIVATIONS)}")
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+
+    @property
+    def layer_shapes(self) -> list[tuple[int, int]]:
+        sizes = [self.obs_dim, *self.hidden, self.action_dim]
+        return list(zip(sizes[:-1], sizes[1:], strict=True))
+
+    @property
+    def num_params(self) -> int:
+        return sum(i * o + o for i, o in self.layer_shapes)
+
+    def param_names(self) -> list[tuple[str, tuple[int, ...]]]:
+        """``(name, shape)`` of each tensor in the flat layout."""
+        names = []
+        for k, (i, o) in enumerate(self.layer_shapes):
+            names += [(f"layer{k}.weight", (i, o)), (f"layer{k}.bias", (o,))]
+        return names
+
+    def unflatten(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """``[(W, b), ...]`` with a leading batch dim kept: ``(..., P) -> (..., in, out), (..., out)``."""
+        if flat.shape[-1] != self.num_params:
+            raise ValueError(
+                f"policy weights have {flat.shape[-1]} values; the MLP {self.layer_shapes} "
+                f"needs {self.num_params}"
+            )
+        lead = flat.shape[:-1]
+        layers, offset = [], 0
+        for i, o in self.layer_shapes:
+            w = flat[..., offset : offset + i * o].reshape(*lead, i, o)
+            offset += i * o
+            b = flat[..., offset : offset + o]
+            offset += o
+            layers.append((w, b))
+        return layers
+
+    def init_weights(self, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Zero weights (estool's start: the ES samples around 0)."""
+        return torch.zeros(self.num_params, dtype=torch.float64)
+
+
+class PopulationMLP(nn.Module):
+    """One MLP per population member, evaluated for a batch of slots in one batched operation.
+
+    Args:
+        spec: the network's sizes.
+        weights: ``(num_members, spec.num_params)`` flat weights, one row per member.
+
+    ``forward(observation, member)`` takes the slots' observations ``(K, obs_dim)`` and the
+    member each slot runs ``(K,)`` and returns actions ``(K, action_dim)``. Each slot's action
+    depends only on its own member's weights and observation (bit for bit, whatever ``K``).
+    """
+
+    def __init__(self, spec: MLPSpec, weights: torch.Tensor) -> None:
+        super().__init__()
+        self.spec = spec
+        weights = torch.as_tensor(weights, dtype=torch.float32)
+        if weights.ndim != 2:
+            raise ValueError(f"weights must be (num_members, num_params), got {tuple(weights.shape)}")
+        for k, (w, b) in enumerate(spec.unflatten(weights)):
+            self.register_buffer(f"w{k}", w.contiguous())
+            self.register_buffer(f"b{k}", b.contiguous())
+        self._act = _TORCH_ACTIVATIONS[spec.activation]
+        self._out_act = _TORCH_ACTIVATIONS[spec.output_activation]
+        self.num_layers = len(spec.layer_shapes)
+
+    @property
+    def num_members(self) -> int:
+        return self.w0.shape[0]
+
+    def forward(self, observation: torch.Tensor, member: torch.Tensor) -> torch.Tensor:
+        h = observation.to(torch.float32)
+        last = self.num_layers - 1
+        for k in range(self.num_layers):
+            w, b = getattr(self, f"w{k}")[member], getattr(self, f"b{k}")[member]
+            h = torch.baddbmm(b.unsqueeze(1), h.unsqueeze(1), w).squeeze(1)
+            h = self._out_act(h) if k == last else self._act(h)
+        return h
+
+
+def make_population_policy(
+    spec: MLPSpec,
+    weights: torch.Tensor,
+    observation_key: str = "observation",
+    member_key: str = "member",
+    action_key: str = "action",
+) -> TensorDictModule:
+    """A :class:`PopulationMLP` as a ``TensorDictModule`` over the population env's tensordicts."""
+    return TensorDictModule(
+        PopulationMLP(spec, weights), in_keys=[observation_key, member_key], out_keys=[action_key]
+    )
+
+
+class NumpyMLP:
+    """One member's MLP in numpy, for plain gymnasium loops (benchmarks, single-env rendering)."""
+
+    def __init__(self, spec: MLPSpec, weights: np.ndarray | Sequence[float]) -> None:
+        flat = torch.as_tensor(np.asarray(weights, dtype=np.float64))
+        self.layers = [(w.numpy(), b.numpy()) for w, b in spec.unflatten(flat)]
+        self._act = _NUMPY_ACTIVATIONS[spec.activation]
+        self._out_act = _NUMPY_ACTIVATIONS[spec.output_activation]
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        h = np.asarray(observation, dtype=np.float64)
+        last = len(self.layers) - 1
+        for k, (w, b) in enumerate(self.layers):
+            h = h @ w + b
+            h = self._out_act(h) if k == last else self._act(h)
+        return h
+
+
+def default_init_scale(spec: MLPSpec) -> float:
+    """A fan-in scale for random (non-ES) policies, e.g. benchmark policies."""
+    return 1.0 / math.sqrt(spec.obs_dim)
