@@ -6,14 +6,15 @@ its bias. The default 24 -> 40 -> 40 -> 4 tanh network has 2804 weights.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 import torch
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
 from torch import nn
 
 Activation = Literal["tanh", "relu", "elu", "identity"]
@@ -128,23 +129,59 @@ class PopulationMLP(nn.Module):
     def forward(self, observation: torch.Tensor, member: torch.Tensor) -> torch.Tensor:
         h = observation.to(torch.float32)
         last = self.num_layers - 1
-        for k in range(self.num_layers):
-            w, b = getattr(self, f"w{k}")[member], getattr(self, f"b{k}")[member]
-            h = torch.baddbmm(b.unsqueeze(1), h.unsqueeze(1), w).squeeze(1)
+        for k, (w, b) in enumerate(self._slot_weights(member)):
+            h = torch.baddbmm(b, h.unsqueeze(1), w).squeeze(1)
             h = self._out_act(h) if k == last else self._act(h)
         return h
+
+    def _slot_weights(self, member: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        # Gathering every layer's weights per slot costs more than the matmuls; slots change
+        # member only when an episode ends, so keep the gathered copy until they do.
+        cached = getattr(self, "_cache", None)
+        if cached is not None and cached[0].shape == member.shape and torch.equal(cached[0], member):
+            return cached[1]
+        layers = [
+            (getattr(self, f"w{k}")[member], getattr(self, f"b{k}")[member].unsqueeze(1))
+            for k in range(self.num_layers)
+        ]
+        self._cache = (member.clone(), layers)
+        return layers
+
+
+class PopulationPolicy(TensorDictModule):
+    """A :class:`PopulationMLP` as a ``TensorDictModule`` over the population env's tensordicts.
+
+    Reads ``observation_key`` and ``member_key``, writes ``action_key``. Its forward skips the
+    generic ``TensorDictModule`` dispatch (about 100 us a call, as much as the MLP itself):
+    this runs once per env step of the hot loop.
+    """
+
+    def __init__(
+        self,
+        module: PopulationMLP,
+        observation_key: NestedKey = "observation",
+        member_key: NestedKey = "member",
+        action_key: NestedKey = "action",
+    ) -> None:
+        super().__init__(module, in_keys=[observation_key, member_key], out_keys=[action_key])
+
+    def forward(self, tensordict: TensorDictBase, *args, **kwargs) -> TensorDictBase:
+        observation_key, member_key = self.in_keys
+        action = self.module(tensordict.get(observation_key), tensordict.get(member_key))
+        tensordict.set(self.out_keys[0], action)
+        return tensordict
 
 
 def make_population_policy(
     spec: MLPSpec,
     weights: torch.Tensor,
-    observation_key: str = "observation",
-    member_key: str = "member",
-    action_key: str = "action",
-) -> TensorDictModule:
-    """A :class:`PopulationMLP` as a ``TensorDictModule`` over the population env's tensordicts."""
-    return TensorDictModule(
-        PopulationMLP(spec, weights), in_keys=[observation_key, member_key], out_keys=[action_key]
+    observation_key: NestedKey = "observation",
+    member_key: NestedKey = "member",
+    action_key: NestedKey = "action",
+) -> PopulationPolicy:
+    """The population policy of ``weights`` (``(num_members, spec.num_params)``)."""
+    return PopulationPolicy(
+        PopulationMLP(spec, weights), observation_key, member_key, action_key
     )
 
 
@@ -165,7 +202,3 @@ class NumpyMLP:
             h = self._out_act(h) if k == last else self._act(h)
         return h
 
-
-def default_init_scale(spec: MLPSpec) -> float:
-    """A fan-in scale for random (non-ES) policies, e.g. benchmark policies."""
-    return 1.0 / math.sqrt(spec.obs_dim)

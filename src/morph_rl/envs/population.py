@@ -18,11 +18,15 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from gymnasium.envs.box2d.bipedal_walker import BipedalWalker
+
 from morph_rl.envs import MAX_EPISODE_STEPS
 from morph_rl.envs.walker import EvolvableBipedalWalker
 from morph_rl.morphology import LEGS, MorphologySpec
 
 OBS_DIM = 24
+# the walker's step without the info dict: EvolvableBipedalWalker.step only adds info["fell"]
+_stock_step = BipedalWalker.step
 ACTION_DIM = 4
 
 
@@ -156,19 +160,21 @@ class PopulationWalkerEnv(EnvBase):
         truncated = np.zeros(n, dtype=bool)
         fell = np.zeros(n, dtype=bool)
         limit = self.max_episode_steps
+        step = _stock_step
         for slot in np.flatnonzero(self._active).tolist():
             walker = self.walkers[slot]
-            self._obs[slot], r, term, _, _ = walker.step(actions[slot])
-            reward[slot] = r
-            fell[slot] = term and walker.fell
+            self._obs[slot], reward[slot], term, _, _ = step(walker, actions[slot])
             self._steps[slot] += 1
             if term:
                 terminated[slot] = True
+                fell[slot] = walker.fell
             elif self._steps[slot] >= limit:
                 truncated[slot] = True
         done = terminated | truncated
         self._active &= ~done
-        return TensorDict(
+        # _new_unsafe: the entries are built here with the right shapes; skipping the
+        # constructor's per-entry validation saves tens of microseconds per step
+        return TensorDict._new_unsafe(
             {
                 "observation": torch.from_numpy(self._obs.copy()),
                 "reward": torch.from_numpy(reward).reshape(n, 1),

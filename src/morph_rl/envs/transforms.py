@@ -93,11 +93,15 @@ class BodyParams(Transform):
             bodies = self.spec.genes_to_body(value) if self.input_units == "genes" else value
         bodies = self.spec.validate(bodies)
         self.parent.base_env.set_bodies(slots, bodies)
-        self.body[index] = torch.as_tensor(bodies, dtype=torch.float32)
+        # a new tensor rather than an in-place write: step outputs share ``self.body`` (no
+        # per-step clone) and must not change when a later reset does
+        body = self.body.clone()
+        body[index] = torch.as_tensor(bodies, dtype=torch.float32)
+        self.body = body
         return tensordict
 
     def _write(self, tensordict: TensorDictBase) -> TensorDictBase:
-        body = self.body.clone()
+        body = self.body
         tensordict.set(self.out_key, body)
         if self.append_to_observation:
             obs = tensordict.get(self.observation_key)
@@ -197,18 +201,23 @@ class AugmentReward(Transform):
             self.factor = torch.ones(n, 1)
         slots = _reset_slots(tensordict, n)
         new = self.factors(bodies[torch.as_tensor(slots)].double().numpy())
-        self.factor[torch.as_tensor(slots)] = torch.from_numpy(new).reshape(-1, 1)
-        tensordict_reset.set(self.factor_key, self.factor.clone())
+        # replaced, not written in place: step outputs share the tensor (see BodyParams)
+        factor = self.factor.clone()
+        factor[torch.as_tensor(slots)] = torch.from_numpy(new).reshape(-1, 1)
+        self.factor = factor
+        tensordict_reset.set(self.factor_key, factor)
         return tensordict_reset
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         reward = next_tensordict.get(self.in_keys[0])
         augmented = reward * self.factor
         if not self.scale_fall:
-            augmented = torch.where(next_tensordict.get(self.fell_key), reward, augmented)
+            fell = next_tensordict.get(self.fell_key)
+            if fell.any():
+                augmented = torch.where(fell, reward, augmented)
         next_tensordict.set(self.raw_reward_key, reward)
         next_tensordict.set(self.out_keys[0], augmented)
-        next_tensordict.set(self.factor_key, self.factor.clone())
+        next_tensordict.set(self.factor_key, self.factor)
         return next_tensordict
 
     def transform_reward_spec(self, reward_spec: Composite) -> Composite:

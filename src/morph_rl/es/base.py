@@ -395,6 +395,8 @@ class Strategy(abc.ABC):
 
         NaN and ``-inf`` fitness count as the worst (replaced by the lowest finite value
         minus 1), ``+inf`` as the best (highest finite value plus 1); a warning is logged.
+        If no member has a valid fitness the generation is counted but the distribution is
+        left unchanged.
 
         Args:
             fitness: fitness of every member of the last :meth:`ask`, shape
@@ -440,7 +442,15 @@ class Strategy(abc.ABC):
                 metrics["es/raw_fitness_best"] = self._generation_best.raw_fitness
 
         mu_before = self.mu
-        metrics.update(self._tell(solutions, clean))
+        if valid.any():
+            metrics.update(self._tell(solutions, clean))
+        else:
+            # Positions would be the only ranking left: an update would be pure noise.
+            logger.warning(
+                "generation %d: no valid fitness, the distribution is not updated",
+                self._generation,
+            )
+        metrics["es/skipped_update"] = float(not valid.any())
         self._pending = None
         self._generation += 1
 

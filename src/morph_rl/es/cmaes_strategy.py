@@ -126,17 +126,14 @@ class CMAES(Strategy):
         }
 
     def _strategy_state_dict(self) -> dict[str, Any]:
-        # cmaes drops its RandomState when pickled, so it is pickled alongside.
-        return {
-            "variant": self.variant,
-            "optimizer": pickle.dumps({"optimizer": self.optimizer, "rng": self.optimizer._rng}),
-        }
+        # The optimizer's own __getstate__ drops its RandomState and round-trips the full
+        # covariance through a triangular packing that re-symmetrizes it (not bit-exact), so
+        # its attribute dict is pickled as is.
+        return {"variant": self.variant, "optimizer": pickle.dumps(dict(vars(self.optimizer)))}
 
     def _load_strategy_state_dict(self, state: Mapping[str, Any]) -> None:
         if state["variant"] != self.variant:
-            raise ValueError(
-                f"state_dict is for variant {state['variant']!r}, not {self.variant!r}"
-            )
-        payload = pickle.loads(state["optimizer"])
-        self.optimizer = payload["optimizer"]
-        self.optimizer._rng = payload["rng"]
+            raise ValueError(f"state_dict is for variant {state['variant']!r}, not {self.variant!r}")
+        optimizer = type(self.optimizer).__new__(type(self.optimizer))
+        optimizer.__dict__.update(pickle.loads(state["optimizer"]))
+        self.optimizer = optimizer

@@ -43,8 +43,8 @@ class PEPGDistribution(nn.Module):
 
     Examples:
         >>> dist = PEPGDistribution([ParamGroup("policy", 0, 3), ParamGroup("body", 3, 5, sigma_init=0.5)])
-        >>> dist.sigma
-        tensor([0.1000, 0.1000, 0.1000, 0.5000, 0.5000], dtype=torch.float64, grad_fn=<CatBackward0>)
+        >>> dist.sigma.tolist()
+        [0.1, 0.1, 0.1, 0.5, 0.5]
         >>> dist.sample(torch.Generator().manual_seed(0), half=4).shape
         torch.Size([4, 5])
     """

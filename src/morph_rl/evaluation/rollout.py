@@ -170,22 +170,25 @@ def rollout_episodes(
             return results
 
         policy(td)
-        action = td.get("action")
-        bad = ~torch.isfinite(action).all(-1).numpy()
-        if bad.any():
-            td.set("action", torch.nan_to_num(action, nan=0.0, posinf=0.0, neginf=0.0))
+        action = td.get("action").numpy()
+        bad = None
+        if not np.isfinite(action).all():
+            bad = ~np.isfinite(action).all(-1)
+            td.set("action", torch.from_numpy(np.where(np.isfinite(action), action, 0.0)))
         td = env.step(td).get("next")
 
         reward = td.get("reward").numpy()[:, 0].astype(np.float64)
         raw_reward = td.get("raw_reward").numpy()[:, 0]
         done = td.get("done").numpy()[:, 0]
         fell = td.get("fell").numpy()[:, 0]
-        bad |= ~np.isfinite(reward) | ~np.isfinite(td.get("observation").numpy()).all(-1)
+        if bad is not None or not np.isfinite(td.get("observation").numpy().sum() + reward.sum()):
+            bad = np.zeros(n, dtype=bool) if bad is None else bad
+            bad |= ~np.isfinite(reward) | ~np.isfinite(td.get("observation").numpy()).all(-1)
+            failed |= bad & active
         ret[active] += reward[active]
         raw[active] += raw_reward[active]
         last[active] = reward[active]
         steps[active] += 1
-        failed |= bad & active
 
         finished = np.flatnonzero(active & (done | failed))
         for slot in finished.tolist():
