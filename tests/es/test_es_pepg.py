@@ -16,7 +16,9 @@ ADAM_EPS = 1e-8
 class EstoolPEPG:
     """estool's PEPG.tell (average baseline, no elites) and its Adam, in float64 numpy."""
 
-    def __init__(self, mu, sigma, lr, sigma_alpha, sigma_decay, sigma_limit, weight_decay, rank_fitness):
+    def __init__(
+        self, mu, sigma, lr, sigma_alpha, sigma_decay, sigma_limit, weight_decay, rank_fitness
+    ):
         self.mu, self.sigma = mu.copy(), sigma.copy()
         self.lr, self.sigma_alpha = lr, sigma_alpha
         self.sigma_decay, self.sigma_limit = sigma_decay, sigma_limit
@@ -72,8 +74,14 @@ def test_steps_match_estool_numpy(rank_fitness):
     es = PEPG(d, population_size=pop, init_mu=init_mu, seed=3, rank_fitness=rank_fitness)
     g = es.groups[0]
     ref = EstoolPEPG(
-        init_mu.numpy(), np.full(d, g.sigma_init), g.learning_rate, g.sigma_alpha,
-        g.sigma_decay, g.sigma_limit, es.weight_decay, rank_fitness,
+        init_mu.numpy(),
+        np.full(d, g.sigma_init),
+        g.learning_rate,
+        g.sigma_alpha,
+        g.sigma_decay,
+        g.sigma_limit,
+        es.weight_decay,
+        rank_fitness,
     )
     for _ in range(3):
         x = es.ask()
@@ -138,9 +146,14 @@ def test_groups_have_their_own_hyperparameters():
 
 def test_sigma_change_is_clipped_to_20_percent():
     d, pop = 30, 16
-    es = PEPG(d, population_size=pop, seed=2, weight_decay=0.0,
-              groups=[ParamGroup("all", 0, d, sigma_alpha=50.0, sigma_decay=1.0)])
-    x = es.ask()
+    es = PEPG(
+        d,
+        population_size=pop,
+        seed=2,
+        weight_decay=0.0,
+        groups=[ParamGroup("all", 0, d, sigma_alpha=50.0, sigma_decay=1.0)],
+    )
+    es.ask()
     eps = es.epsilon.numpy()
     fitness = torch.randn(pop, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
     metrics = es.tell(fitness)
@@ -157,8 +170,16 @@ def test_sigma_change_is_clipped_to_20_percent():
 def test_sigma_decays_only_above_limit_and_lr_decays_to_limit():
     groups = [
         ParamGroup("low", 0, 3, sigma_init=0.01, sigma_alpha=0.0),
-        ParamGroup("high", 3, 6, sigma_init=0.1, sigma_alpha=0.0, sigma_decay=0.5,
-                   learning_rate_decay=0.5, learning_rate_limit=0.001),
+        ParamGroup(
+            "high",
+            3,
+            6,
+            sigma_init=0.1,
+            sigma_alpha=0.0,
+            sigma_decay=0.5,
+            learning_rate_decay=0.5,
+            learning_rate_limit=0.001,
+        ),
     ]
     es = PEPG(6, population_size=4, groups=groups)
     seen_sigma, seen_lr = [], []
@@ -195,15 +216,15 @@ def rastrigin(x, shift=1.5):
     return -(10 * x.shape[-1] + (y * y - 10 * torch.cos(2 * math.pi * y)).sum(dim=-1))
 
 
-# Measured (seeds 0-9, this configuration): fitness of mu after 600 generations between -1.18
-# and -0.35 (global optimum 0, start -222.5, each coordinate one basin away costs about 1);
+# Measured (seeds 0-9, this configuration): fitness of mu after 600 generations between -1.32
+# and -0.48 (global optimum 0, start -222.5, each coordinate one basin away costs about 1);
 # the test asks for > -3. About 1 s.
 RASTRIGIN_GENERATIONS, RASTRIGIN_TARGET = 600, -3.0
 
 
 def test_solves_shifted_rastrigin():
     group = ParamGroup("all", 0, 10, sigma_init=0.7, learning_rate=0.2, learning_rate_decay=0.995)
-    es = PEPG(10, population_size=256, groups=[group], seed=0, weight_decay=0.0)
+    es = PEPG(10, population_size=128, groups=[group], seed=0, weight_decay=0.0)
     for _ in range(RASTRIGIN_GENERATIONS):
         es.tell(rastrigin(es.ask()))
     assert rastrigin(es.mu.unsqueeze(0)).item() > RASTRIGIN_TARGET

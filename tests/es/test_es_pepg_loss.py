@@ -45,7 +45,9 @@ def grads(dist, groups, eps, reward, rank_fitness, **keys):
     names = {"epsilon": "epsilon", "fitness": "fitness", **keys}
     if keys:
         loss.set_keys(**keys)
-    td = TensorDict({names["epsilon"]: torch.from_numpy(eps), names["fitness"]: torch.from_numpy(reward)})
+    td = TensorDict(
+        {names["epsilon"]: torch.from_numpy(eps), names["fitness"]: torch.from_numpy(reward)}
+    )
     dist.zero_grad(set_to_none=True)
     out = loss(td)
     (out["loss_mu"] + out["loss_sigma"]).backward()
@@ -68,12 +70,16 @@ def test_gradients_equal_negated_reference_updates(rank_fitness, seed):
     assert_rel(g_mu, -change_mu)
     assert_rel(g_sigma, -delta_sigma)
     assert float(out["baseline"]) == pytest.approx(reward.mean(), rel=1e-14)
-    assert float(out["fitness_std"]) == pytest.approx(1.0 if rank_fitness else reward.std(), rel=1e-14)
+    assert float(out["fitness_std"]) == pytest.approx(
+        1.0 if rank_fitness else reward.std(), rel=1e-14
+    )
 
 
 def test_set_keys_and_in_keys():
     dist, groups, mu, sigma, eps, reward = random_problem(3)
-    g_mu, g_sigma, _ = grads(dist, groups, eps, reward, True, epsilon="offsets", fitness=("es", "shaped"))
+    g_mu, g_sigma, _ = grads(
+        dist, groups, eps, reward, True, epsilon="offsets", fitness=("es", "shaped")
+    )
     change_mu, delta_sigma = reference_updates(eps, sigma, reward, True)
     assert_rel(g_mu, -change_mu)
     loss = PEPGLoss(dist)
@@ -91,7 +97,9 @@ def test_kwargs_dispatch_and_shape_check():
     )
     assert loss_mu.shape == () and loss_sigma.requires_grad
     with pytest.raises(ValueError, match="shape"):
-        loss(TensorDict({"epsilon": torch.from_numpy(eps), "fitness": torch.from_numpy(reward[:-1])}))
+        loss(
+            TensorDict({"epsilon": torch.from_numpy(eps), "fitness": torch.from_numpy(reward[:-1])})
+        )
 
 
 def test_constant_fitness_without_ranks_gives_zero_sigma_gradient():

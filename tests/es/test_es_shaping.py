@@ -23,11 +23,15 @@ def estool_centered_ranks(x: np.ndarray) -> np.ndarray:
 def test_centered_ranks_matches_estool():
     rng = np.random.default_rng(0)
     x = rng.normal(size=33)
-    np.testing.assert_array_equal(centered_ranks(torch.from_numpy(x)).numpy(), estool_centered_ranks(x))
+    np.testing.assert_array_equal(
+        centered_ranks(torch.from_numpy(x)).numpy(), estool_centered_ranks(x)
+    )
 
 
 def test_centered_ranks_range_ties_and_nan():
-    y = centered_ranks(torch.tensor([2.0, 2.0, float("nan"), -float("inf"), 5.0], dtype=torch.float64))
+    y = centered_ranks(
+        torch.tensor([2.0, 2.0, float("nan"), -float("inf"), 5.0], dtype=torch.float64)
+    )
     # NaN below -inf, ties by position
     assert y.tolist() == [0.0, 0.25, -0.5, -0.25, 0.5]
     assert centered_ranks(torch.tensor([4.0])).tolist() == [0.0]

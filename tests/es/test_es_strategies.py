@@ -54,7 +54,13 @@ def test_improves_10d_sphere(name):
     assert es.generation == 200 and metrics["es/generation"] == 200.0
     assert es.best_ever.fitness >= es.generation_best.fitness
     assert all(k.startswith("es/") for k in metrics)
-    assert {"es/sigma_mean", "es/sigma_min", "es/sigma_max", "es/fitness_best", "es/best_ever_fitness"} <= set(metrics)
+    assert {
+        "es/sigma_mean",
+        "es/sigma_min",
+        "es/sigma_max",
+        "es/fitness_best",
+        "es/best_ever_fitness",
+    } <= set(metrics)
 
 
 def run(es, generations):
@@ -131,9 +137,18 @@ def test_same_seed_same_asks(name):
         (dict(population_size=1, antithetic=False), "population_size=1"),
         (dict(population_size=4, weight_decay=-1.0), "weight_decay=-1.0"),
         (dict(population_size=4, init_mu=torch.zeros(3)), r"init_mu must have shape \(10,\)"),
-        (dict(population_size=4, groups=[ParamGroup("a", 0, 4), ParamGroup("b", 5, 10)]), r"\[4, 5\) are not covered"),
-        (dict(population_size=4, groups=[ParamGroup("a", 0, 6), ParamGroup("b", 5, 10)]), "overlap"),
-        (dict(population_size=4, groups=[ParamGroup("a", 0, 4), ParamGroup("b", 4, 9)]), "end at 9"),
+        (
+            dict(population_size=4, groups=[ParamGroup("a", 0, 4), ParamGroup("b", 5, 10)]),
+            r"\[4, 5\) are not covered",
+        ),
+        (
+            dict(population_size=4, groups=[ParamGroup("a", 0, 6), ParamGroup("b", 5, 10)]),
+            "overlap",
+        ),
+        (
+            dict(population_size=4, groups=[ParamGroup("a", 0, 4), ParamGroup("b", 4, 9)]),
+            "end at 9",
+        ),
         (dict(population_size=4, groups=[ParamGroup("a", 0, 4), ParamGroup("a", 4, 10)]), "unique"),
     ],
 )

@@ -133,7 +133,9 @@ class CMAES(Strategy):
 
     def _load_strategy_state_dict(self, state: Mapping[str, Any]) -> None:
         if state["variant"] != self.variant:
-            raise ValueError(f"state_dict is for variant {state['variant']!r}, not {self.variant!r}")
+            raise ValueError(
+                f"state_dict is for variant {state['variant']!r}, not {self.variant!r}"
+            )
         optimizer = type(self.optimizer).__new__(type(self.optimizer))
         optimizer.__dict__.update(pickle.loads(state["optimizer"]))
         self.optimizer = optimizer
