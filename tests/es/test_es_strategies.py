@@ -235,7 +235,8 @@ def test_all_nan_fitness_does_not_crash(caplog):
     with caplog.at_level(logging.WARNING):
         metrics = es.tell(torch.full((4,), float("nan")))
     assert "no valid fitness" in caplog.text and metrics["es/skipped_update"] == 1.0
-    assert es.best_ever is None and torch.equal(es.mu, torch.zeros(4, dtype=torch.float64))
+    assert es.best_ever is None and es.generation_best is None
+    assert torch.equal(es.mu, torch.zeros(4, dtype=torch.float64))
     assert es.generation == 1
     es.tell(sphere(es.ask()))
     assert es.best_ever is not None
@@ -244,3 +245,35 @@ def test_all_nan_fitness_does_not_crash(caplog):
 def test_strategy_is_abstract():
     with pytest.raises(TypeError):
         Strategy(3, population_size=4)
+
+
+def test_openes_step_matches_estool_numpy():
+    d, pop, lr, b1, b2 = 6, 10, 0.01, 0.99, 0.999
+    es = OpenES(d, population_size=pop, seed=4)
+    x = es.ask()
+    fitness = sphere(x)
+    es.tell(fitness)
+    # estool OpenES.tell, float64; at mu = 0 the unit noise is x / sigma_init
+    eps = x.numpy() / 0.1
+    ranks = np.empty(pop)
+    ranks[fitness.numpy().argsort(kind="stable")] = np.arange(pop)
+    reward = ranks / (pop - 1) - 0.5 - es.weight_decay * np.mean(x.numpy() ** 2, axis=1)
+    normalized = (reward - reward.mean()) / reward.std()
+    g = -(1.0 / (pop * 0.1)) * eps.T @ normalized
+    m, v = (1 - b1) * g, (1 - b2) * g * g
+    mu = -lr * np.sqrt(1 - b2) / (1 - b1) * m / (np.sqrt(v) + 1e-8)
+    # Adam's eps placement differs from torch's by < 1e-8 / sqrt(v) relative (see test_es_pepg)
+    np.testing.assert_allclose(es.mu.numpy(), mu, rtol=1e-5, atol=0)
+    assert es.sigma.tolist() == pytest.approx([0.1 * 0.999] * d, rel=1e-15)
+
+
+def test_groups_from_sizes():
+    from morph_rl.es import groups_from_sizes
+
+    groups = groups_from_sizes({"policy": 3, "body": 2}, {"body": {"sigma_init": 0.5}})
+    assert [(g.name, g.start, g.stop, g.sigma_init) for g in groups] == [
+        ("policy", 0, 3, 0.1),
+        ("body", 3, 5, 0.5),
+    ]
+    with pytest.raises(ValueError, match="unknown groups"):
+        groups_from_sizes({"policy": 3}, {"body": {}})

@@ -404,7 +404,23 @@ class Strategy(abc.ABC):
             raw_fitness: optional unshaped returns of the same members, only tracked.
 
         Returns:
-            Metrics, all named ``es/...``.
+            Metrics (floats), all named ``es/...``:
+
+            - ``es/generation``: completed generations, this one included.
+            - ``es/fitness_mean``, ``es/fitness_std``, ``es/fitness_worst``,
+              ``es/fitness_best``: over the members with finite fitness (as passed in,
+              before shaping); ``es/num_invalid_fitness``: NaN/inf members;
+              ``es/skipped_update``: 1 when no member had a valid fitness.
+            - ``es/best_ever_fitness`` (and ``es/best_ever_raw_fitness``).
+            - with ``raw_fitness``: ``es/raw_fitness_mean``, ``es/raw_fitness_max``, and
+              ``es/raw_fitness_best`` (the raw fitness of the fittest member).
+            - ``es/sigma_mean``, ``es/sigma_min``, ``es/sigma_max``, ``es/mu_norm``,
+              ``es/mu_change_norm`` (L2 norm of this generation's change of ``mu``, the
+              seed paper's "evolution speed"); the same per group as ``es/<group>/...``.
+            - strategy-specific: ``es/<group>/learning_rate``,
+              ``es/<group>/sigma_clip_fraction`` and ``es/baseline`` (PEPG);
+              ``es/learning_rate``, ``es/grad_norm`` (OpenES); ``es/cma_step_size``,
+              ``es/cma_should_stop`` (CMA-ES).
         """
         if self._pending is None:
             raise RuntimeError("tell() called without a pending population: call ask() first")
@@ -415,6 +431,7 @@ class Strategy(abc.ABC):
         clean, valid = self._clean_fitness(fitness)
 
         metrics: dict[str, float] = {}
+        elite: Elite | None = None
         if valid.any():
             best = int(torch.argmax(clean))
             elite = Elite(
@@ -423,7 +440,6 @@ class Strategy(abc.ABC):
                 raw_fitness=None if raw_fitness is None else float(raw_fitness[best]),
                 generation=self._generation,
             )
-            self._generation_best = elite
             if self._best_ever is None or elite.fitness > self._best_ever.fitness:
                 self._best_ever = elite
             valid_fitness = fitness[valid & torch.isfinite(fitness)]
@@ -432,14 +448,15 @@ class Strategy(abc.ABC):
                 metrics["es/fitness_std"] = float(valid_fitness.std(unbiased=False))
                 metrics["es/fitness_worst"] = float(valid_fitness.min())
             metrics["es/fitness_best"] = elite.fitness
+        self._generation_best = elite
         metrics["es/num_invalid_fitness"] = float((~torch.isfinite(fitness)).sum())
         if raw_fitness is not None:
             finite_raw = raw_fitness[torch.isfinite(raw_fitness)]
             if finite_raw.numel():
                 metrics["es/raw_fitness_mean"] = float(finite_raw.mean())
                 metrics["es/raw_fitness_max"] = float(finite_raw.max())
-            if self._generation_best is not None and self._generation_best.raw_fitness is not None:
-                metrics["es/raw_fitness_best"] = self._generation_best.raw_fitness
+            if elite is not None and elite.raw_fitness is not None:
+                metrics["es/raw_fitness_best"] = elite.raw_fitness
 
         mu_before = self.mu
         if valid.any():
@@ -461,12 +478,10 @@ class Strategy(abc.ABC):
             if self._best_ever.raw_fitness is not None:
                 metrics["es/best_ever_raw_fitness"] = self._best_ever.raw_fitness
         metrics.update(_summary("es", mu, mu_before, sigma))
-        if len(self.groups) > 1:
-            for g in self.groups:
-                metrics.update(
-                    _summary(f"es/{g.name}", mu[g.slice], mu_before[g.slice], sigma[g.slice])
-                )
         for g in self.groups:
+            metrics.update(
+                _summary(f"es/{g.name}", mu[g.slice], mu_before[g.slice], sigma[g.slice])
+            )
             metrics.update({f"es/{g.name}/{k}": v for k, v in self._group_metrics(g).items()})
         return metrics
 
