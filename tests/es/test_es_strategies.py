@@ -58,6 +58,8 @@ def test_improves_10d_sphere(name):
         "es/sigma_mean",
         "es/sigma_min",
         "es/sigma_max",
+        "es/all/sigma_mean",
+        "es/all/mu_change_norm",
         "es/fitness_best",
         "es/best_ever_fitness",
     } <= set(metrics)

@@ -9,7 +9,6 @@ policy and the body each get their own sigma, learning rate, optimizer and sched
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -25,8 +24,6 @@ from torchrl.objectives import LossModule
 from morph_rl.es.base import DTYPE, ParamGroup, Strategy, register_strategy
 
 __all__ = ["PEPG", "PEPGDistribution", "PEPGLoss"]
-
-logger = logging.getLogger(__name__)
 
 
 class PEPGDistribution(nn.Module):
