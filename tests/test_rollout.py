@@ -1,0 +1,94 @@
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+import torch
+
+from morph_rl.evaluation.rollout import (
+    NO_SHAPING,
+    RewardShaping,
+    RolloutConfig,
+    evaluate_genomes,
+)
+from morph_rl.genome import GenomeLayout
+from morph_rl.morphology import LEGS
+from morph_rl.policy import MLPSpec, NumpyMLP
+
+LAYOUT = GenomeLayout(MLPSpec(), LEGS)
+
+
+def population(members, seed=0, scale=0.3):
+    g = torch.Generator().manual_seed(seed)
+    center = torch.randn(LAYOUT.num_params, generator=g, dtype=torch.float64) * scale
+    return center + 0.1 * torch.randn(members, LAYOUT.num_params, generator=g, dtype=torch.float64)
+
+
+def test_results_do_not_depend_on_the_chunking():
+    genomes = population(6)
+    seeds = np.arange(12).reshape(6, 2)
+    config = RolloutConfig(LAYOUT, num_slots=8, max_episode_steps=300)
+    whole = evaluate_genomes(config, genomes, seeds)
+    for slots, part in ((3, slice(1, 5)), (1, slice(4, 6))):
+        chunk = evaluate_genomes(
+            RolloutConfig(LAYOUT, num_slots=slots, max_episode_steps=300),
+            genomes[part],
+            seeds[part],
+        )
+        for name in ("returns", "raw_returns", "fitness", "lengths", "fell"):
+            np.testing.assert_array_equal(getattr(chunk, name), getattr(whole, name)[part])
+    assert whole.lengths.min() < whole.lengths.max()  # a real mix of episode lengths
+
+
+def test_a_member_matches_a_plain_gymnasium_loop_with_its_body():
+    from morph_rl.envs.walker import EvolvableBipedalWalker
+
+    genomes = population(2, seed=3)
+    config = RolloutConfig(LAYOUT, num_slots=2, max_episode_steps=200)
+    results = evaluate_genomes(config, genomes, np.array([[11], [12]]), shaping=NO_SHAPING)
+    weights, genes = LAYOUT.split(genomes)
+    for m in range(2):
+        env = EvolvableBipedalWalker(body=LEGS.genes_to_body(genes[m].float().double().numpy()))
+        policy = NumpyMLP(LAYOUT.policy, weights[m].float().double().numpy())
+        obs, _ = env.reset(seed=11 + m)
+        total, steps = 0.0, 0
+        for steps in range(1, 201):  # noqa: B007
+            obs, reward, terminated, _, _ = env.step(policy(obs).astype(np.float32))
+            total += reward
+            if terminated:
+                break
+        assert results.lengths[m, 0] == steps
+        assert results.raw_returns[m, 0] == pytest.approx(total, abs=1e-3 * steps)
+
+
+def test_fall_penalty_shaping_and_raw_reward_are_kept_apart():
+    genomes = population(4, seed=1, scale=1.0)
+    seeds = np.arange(4)[:, None]
+    config = RolloutConfig(LAYOUT, num_slots=4, max_episode_steps=200)
+    shaped = evaluate_genomes(config, genomes, seeds, shaping=RewardShaping(fall_penalty=0.0))
+    plain = evaluate_genomes(config, genomes, seeds, shaping=NO_SHAPING)
+    assert shaped.fell.any()
+    np.testing.assert_array_equal(shaped.raw_returns, plain.raw_returns)
+    np.testing.assert_allclose(shaped.fitness[shaped.fell], plain.fitness[shaped.fell] + 100)
+    np.testing.assert_array_equal(plain.fitness, plain.returns)
+
+
+def test_a_nan_genome_is_scored_nan_without_crashing(caplog):
+    genomes = population(3)
+    genomes[1, 5] = float("nan")
+    config = RolloutConfig(LAYOUT, num_slots=2, max_episode_steps=100)
+    with caplog.at_level(logging.WARNING):
+        results = evaluate_genomes(config, genomes, np.arange(3)[:, None])
+    means = results.member_means()
+    assert np.isnan(means["fitness"][1]) and results.failed[1, 0]
+    assert np.isfinite(means["fitness"][[0, 2]]).all()
+    assert "non-finite" in caplog.text
+
+
+def test_bad_shapes_are_refused():
+    config = RolloutConfig(LAYOUT, num_slots=2)
+    with pytest.raises(ValueError, match="must be"):
+        evaluate_genomes(config, population(2), np.arange(3)[:, None])
+    with pytest.raises(ValueError, match="genome has 10 values"):
+        evaluate_genomes(config, torch.zeros(2, 10), np.arange(2)[:, None])
