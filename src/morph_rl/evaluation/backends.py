@@ -1,0 +1,124 @@
+"""Choosing a population-evaluation back-end: :func:`make_evaluator`.
+
+* ``"serial"``: in this process, one persistent env (:class:`SerialEvaluator`);
+* ``"local"``: persistent worker processes on this machine's cores (:class:`LocalEvaluator`),
+  the default;
+* ``"ray"``: Ray actors on a cluster or on a Ray started here (:class:`RayEvaluator`).
+
+All give the same results bit for bit for the same genomes and seeds, whatever the number of
+workers (see :mod:`morph_rl.evaluation.base`).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Literal
+
+from morph_rl.evaluation.base import Evaluator
+from morph_rl.evaluation.local import LocalEvaluator, StartMethod
+from morph_rl.evaluation.ray_backend import RayEvaluator
+from morph_rl.evaluation.rollout import RolloutConfig
+from morph_rl.evaluation.serial import SerialEvaluator
+
+__all__ = [
+    "BACKENDS",
+    "Backend",
+    "Evaluator",
+    "LocalEvaluator",
+    "RayEvaluator",
+    "SerialEvaluator",
+    "local_cores",
+    "make_evaluator",
+]
+
+Backend = Literal["serial", "local", "ray"]
+BACKENDS: tuple[Backend, ...] = ("serial", "local", "ray")
+
+
+def local_cores() -> int:
+    """Cores this process may run on."""
+    return len(os.sched_getaffinity(0))
+
+
+def _check_int(name: str, value: Any, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{name}={value!r} must be an integer >= {minimum}")
+
+
+def make_evaluator(
+    backend: Backend,
+    config: RolloutConfig,
+    *,
+    num_workers: int | None = None,
+    ray_address: str | None = None,
+    chunks_per_worker: int = 1,
+    max_retries: int = 3,
+    chunk_timeout_s: float | None = None,
+    start_method: StartMethod = "forkserver",
+    ray_init_kwargs: dict[str, Any] | None = None,
+) -> Evaluator:
+    """Build the evaluator of ``backend`` for ``config``.
+
+    Args:
+        backend: ``"serial"``, ``"local"`` or ``"ray"``.
+        config: the rollout config every worker builds its env and policy from.
+        num_workers: parallel workers (processes or actors). ``None``: every core this process
+            may use (``len(os.sched_getaffinity(0))``); for ``"ray"`` with ``ray_address`` or an
+            already initialized Ray, every CPU of the cluster. Must be 1 (or ``None``) for
+            ``"serial"``.
+        ray_address: an existing Ray cluster (``ray.init(address=...)``); only for ``"ray"``.
+        chunks_per_worker: chunks per worker per generation (the population is cut into
+            ``num_workers * chunks_per_worker`` contiguous chunks, at most one per member).
+        max_retries: re-runs of a chunk whose worker died before raising ``RuntimeError``.
+        chunk_timeout_s: a chunk running longer is treated as a hung worker: killed and re-run
+            (``None``: no limit).
+        start_method: multiprocessing start method of the ``"local"`` workers.
+        ray_init_kwargs: extra ``ray.init`` keyword arguments (``"ray"``, when it calls it).
+
+    Returns:
+        The evaluator; close it (or use it as a context manager) when done.
+
+    Raises:
+        ValueError: an unknown back-end or an argument out of range, named in the message.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r}; expected one of {list(BACKENDS)}")
+    if not isinstance(config, RolloutConfig):
+        raise ValueError(f"config must be a RolloutConfig, got {type(config).__name__}")
+    if num_workers is not None:
+        _check_int("num_workers", num_workers, 1)
+    _check_int("chunks_per_worker", chunks_per_worker, 1)
+    _check_int("max_retries", max_retries, 0)
+    if chunk_timeout_s is not None and not chunk_timeout_s > 0:
+        raise ValueError(f"chunk_timeout_s={chunk_timeout_s!r} must be > 0 or None")
+    if ray_address is not None and backend != "ray":
+        raise ValueError(
+            f"ray_address={ray_address!r} is only used by backend 'ray', not {backend!r}"
+        )
+    if ray_init_kwargs is not None and backend != "ray":
+        raise ValueError(f"ray_init_kwargs is only used by backend 'ray', not {backend!r}")
+    if start_method not in ("forkserver", "spawn"):
+        raise ValueError(f"start_method={start_method!r}; expected 'forkserver' or 'spawn'")
+
+    if backend == "serial":
+        if num_workers not in (None, 1):
+            raise ValueError(f"num_workers={num_workers} with backend 'serial'; it has one worker")
+        return SerialEvaluator(config)
+    if backend == "local":
+        return LocalEvaluator(
+            config,
+            num_workers if num_workers is not None else local_cores(),
+            chunks_per_worker=chunks_per_worker,
+            max_retries=max_retries,
+            chunk_timeout_s=chunk_timeout_s,
+            start_method=start_method,
+        )
+    return RayEvaluator(
+        config,
+        num_workers,
+        address=ray_address,
+        chunks_per_worker=chunks_per_worker,
+        max_retries=max_retries,
+        chunk_timeout_s=chunk_timeout_s,
+        init_kwargs=ray_init_kwargs,
+    )

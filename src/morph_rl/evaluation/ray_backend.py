@@ -1,0 +1,224 @@
+"""The Ray back-end: one actor per requested CPU, each holding its envs between generations.
+
+The actors run on an existing cluster (``address``, as for ``ray.init(address=...)``; every
+node needs morph_rl installed) or on a Ray started for this evaluator on the local machine,
+which :meth:`RayEvaluator.close` shuts down again. If Ray is already initialized in this process
+the evaluator uses that and leaves it running.
+
+Faults are handled as in the local back-end: an actor that dies (or overruns
+``chunk_timeout_s`` and is killed) is replaced by a new one and its chunk re-run, at most
+``max_retries`` times per chunk; an exception raised inside an actor is raised at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from morph_rl.evaluation.base import Evaluator, RolloutWorker, assemble, split_rows
+from morph_rl.evaluation.rollout import EpisodeResults, RewardShaping, RolloutConfig
+
+log = logging.getLogger(__name__)
+
+__all__ = ["RayEvaluator"]
+
+
+class _RolloutActor:
+    """The body of a Ray actor: a :class:`RolloutWorker` on one torch thread."""
+
+    def __init__(self) -> None:
+        import torch
+
+        torch.set_num_threads(1)
+        self._worker = RolloutWorker()
+
+    def pid(self) -> int:
+        return os.getpid()
+
+    def evaluate(
+        self,
+        config_blob: bytes,
+        genomes: np.ndarray,
+        seeds: np.ndarray,
+        shaping: RewardShaping | None,
+    ) -> EpisodeResults:
+        # arguments come zero-copy from the object store, read-only; torch wants writable arrays
+        return self._worker.evaluate(config_blob, np.array(genomes), np.array(seeds), shaping)
+
+
+class RayEvaluator(Evaluator):
+    """Evaluates population chunks on Ray actors.
+
+    Args:
+        config: the rollout config.
+        num_workers: actors (one CPU each); ``None``: every CPU of the cluster (of this
+            machine when Ray is started here).
+        address: an existing cluster's address (``"auto"``, ``"ray://host:10001"``, ...);
+            ``None``: use the Ray already initialized in this process, else start one here.
+        chunks_per_worker: the population is cut into ``num_workers * chunks_per_worker``
+            contiguous chunks (at most ``P``).
+        max_retries: times a chunk is re-run after losing its actor before giving up.
+        chunk_timeout_s: a chunk running longer is treated as a hung actor (killed and re-run);
+            ``None``: no limit.
+        init_kwargs: extra keyword arguments of ``ray.init`` when this evaluator calls it.
+    """
+
+    def __init__(
+        self,
+        config: RolloutConfig,
+        num_workers: int | None = None,
+        *,
+        address: str | None = None,
+        chunks_per_worker: int = 1,
+        max_retries: int = 3,
+        chunk_timeout_s: float | None = None,
+        init_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(config)
+        import ray
+
+        self._ray = ray
+        self._owns_ray = False
+        if ray.is_initialized():
+            log.info("using the Ray already initialized in this process")
+        else:
+            kwargs = dict(init_kwargs or {})
+            if address is None:
+                cpus = num_workers if num_workers is not None else len(os.sched_getaffinity(0))
+                kwargs.setdefault("num_cpus", cpus)
+                kwargs.setdefault("include_dashboard", False)
+            else:
+                kwargs["address"] = address
+            ray.init(**kwargs)
+            self._owns_ray = True
+        if num_workers is None:
+            num_workers = int(ray.cluster_resources().get("CPU", 1))
+        self._num_workers = num_workers
+        self._chunks_per_worker = chunks_per_worker
+        self._max_retries = max_retries
+        self._chunk_timeout_s = chunk_timeout_s
+        self._actor_cls = ray.remote(num_cpus=1, max_restarts=0)(_RolloutActor)
+        self._actors = [self._actor_cls.remote() for _ in range(num_workers)]
+        # object ref -> (actor index, actor handle, generation, chunk, dispatch time)
+        self._inflight: dict[Any, tuple[int, Any, int, int, float]] = {}
+        self._generation = 0
+        # test hook, called after a chunk is submitted: (actor index, actor handle, chunk index)
+        self._on_dispatch: Callable[[int, Any, int], None] | None = None
+
+    @property
+    def num_workers(self) -> int:
+        return self._num_workers
+
+    @property
+    def worker_pids(self) -> list[int]:
+        """Process ids of the current actors (waits for actors still starting or busy)."""
+        return self._ray.get([a.pid.remote() for a in self._actors])
+
+    def _replace(self, i: int, reason: str) -> None:
+        with contextlib.suppress(Exception):  # already gone
+            self._ray.kill(self._actors[i], no_restart=True)
+        self._actors[i] = self._actor_cls.remote()
+        log.warning("actor %d %s; started a new actor", i, reason)
+
+    def _evaluate(
+        self, genomes: np.ndarray, seeds: np.ndarray, shaping: RewardShaping | None
+    ) -> EpisodeResults:
+        from ray.exceptions import ObjectLostError, RayActorError, RayTaskError, WorkerCrashedError
+
+        ray = self._ray
+        self._generation += 1
+        gen = self._generation
+        rows = split_rows(len(genomes), self._num_workers * self._chunks_per_worker)
+        pending: deque[int] = deque(range(len(rows)))
+        attempts = [0] * len(rows)
+        parts: dict[int, EpisodeResults] = {}
+        blob = ray.put(self._config_blob)
+        while len(parts) < len(rows):
+            busy = {entry[0] for entry in self._inflight.values()}
+            for i in range(self._num_workers):
+                if not pending or i in busy:
+                    continue
+                chunk = pending.popleft()
+                actor, r = self._actors[i], rows[chunk]
+                ref = actor.evaluate.remote(blob, genomes[r], seeds[r], shaping)
+                self._inflight[ref] = (i, actor, gen, chunk, time.monotonic())
+                if self._on_dispatch is not None:
+                    self._on_dispatch(i, actor, chunk)
+            ready, _ = ray.wait(list(self._inflight), num_returns=1, timeout=self._wait_timeout())
+            for ref in ready:
+                i, actor, g, chunk, _ = self._inflight.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except RayTaskError as e:
+                    if g == gen:
+                        r = rows[chunk]
+                        raise RuntimeError(
+                            f"actor {i} failed on chunk {chunk} (members {r.start}..{r.stop - 1})"
+                        ) from e
+                    continue
+                except (RayActorError, WorkerCrashedError, ObjectLostError) as e:
+                    if self._actors[i] is actor:
+                        self._replace(i, f"died ({type(e).__name__})")
+                    if g != gen:
+                        continue
+                    attempts[chunk] += 1
+                    r = rows[chunk]
+                    if attempts[chunk] > self._max_retries:
+                        raise RuntimeError(
+                            f"chunk {chunk} (members {r.start}..{r.stop - 1}) lost its actor "
+                            f"{attempts[chunk]} times; giving up after "
+                            f"max_retries={self._max_retries}"
+                        ) from e
+                    log.warning(
+                        "chunk %d (members %d..%d) lost its actor; re-running it (retry %d of %d)",
+                        chunk,
+                        r.start,
+                        r.stop - 1,
+                        attempts[chunk],
+                        self._max_retries,
+                    )
+                    pending.appendleft(chunk)
+                    continue
+                if g == gen:
+                    parts[chunk] = result
+            self._kill_overdue()
+        return assemble(len(genomes), seeds.shape[1], parts, rows)
+
+    def _wait_timeout(self) -> float | None:
+        started = [e[4] for e in self._inflight.values() if np.isfinite(e[4])]
+        if self._chunk_timeout_s is None or not started:
+            return None
+        first = min(started)
+        return max(0.0, first + self._chunk_timeout_s - time.monotonic()) + 0.01
+
+    def _kill_overdue(self) -> None:
+        if self._chunk_timeout_s is None:
+            return
+        now = time.monotonic()
+        for ref, (i, actor, g, chunk, t0) in list(self._inflight.items()):
+            if now - t0 > self._chunk_timeout_s and self._actors[i] is actor:
+                log.warning(
+                    "actor %d exceeded chunk_timeout_s=%s; killing it", i, self._chunk_timeout_s
+                )
+                self._ray.kill(actor, no_restart=True)
+                # its ref now fails with RayActorError; stop timing it
+                self._inflight[ref] = (i, actor, g, chunk, float("inf"))
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        super().close()
+        if self._ray.is_initialized():
+            for actor in self._actors:
+                with contextlib.suppress(Exception):  # already gone
+                    self._ray.kill(actor, no_restart=True)
+        self._actors, self._inflight = [], {}
+        if self._owns_ray:
+            self._ray.shutdown()
