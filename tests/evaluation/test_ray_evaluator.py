@@ -1,0 +1,85 @@
+"""The Ray back-end on a real local Ray (started once for the module): results, reuse, faults."""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+
+import pytest
+from test_evaluators import CONFIG, assert_same, population  # same folder, on sys.path
+
+from morph_rl.evaluation.backends import RayEvaluator, make_evaluator
+
+pytestmark = [
+    pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed"),
+    # Ray's start and the actors' imports dominate; the whole module stays well under a minute
+    pytest.mark.timeout(90),
+]
+
+
+@pytest.fixture(scope="module")
+def data():
+    return population()
+
+
+@pytest.fixture(scope="module")
+def reference(data):
+    with make_evaluator("local", CONFIG, num_workers=2) as evaluator:
+        return evaluator.evaluate(*data)
+
+
+@pytest.fixture(scope="module")
+def ray_evaluator():
+    import ray
+
+    if ray.is_initialized():
+        pytest.skip("Ray is already initialized in this process")
+    evaluator = make_evaluator(
+        "ray", CONFIG, num_workers=2, ray_init_kwargs={"log_to_driver": False}
+    )
+    assert isinstance(evaluator, RayEvaluator) and evaluator._owns_ray
+    yield evaluator
+    evaluator.close()
+    # it started Ray, so it shuts it down
+    assert not ray.is_initialized()
+
+
+def test_ray_matches_local_and_reuses_its_actors(ray_evaluator, data, reference):
+    assert ray_evaluator.num_workers == 2
+    assert_same(ray_evaluator.evaluate(*data), reference)
+    pids = ray_evaluator.worker_pids
+    assert len(set(pids)) == 2
+    assert_same(ray_evaluator.evaluate(*data), reference)
+    assert ray_evaluator.worker_pids == pids
+
+
+def test_killed_actor_is_replaced_and_its_chunk_rerun(ray_evaluator, data, reference, caplog):
+    import ray
+
+    pids = ray_evaluator.worker_pids
+    killed = []
+
+    def kill(index, actor, chunk):
+        ray_evaluator._on_dispatch = None
+        killed.append(index)
+        ray.kill(actor, no_restart=True)
+
+    ray_evaluator._on_dispatch = kill
+    with caplog.at_level(logging.WARNING, logger="morph_rl.evaluation.ray_backend"):
+        assert_same(ray_evaluator.evaluate(*data), reference)
+    assert killed and any("re-running it" in r.getMessage() for r in caplog.records)
+    new_pids = ray_evaluator.worker_pids
+    assert new_pids[killed[0]] != pids[killed[0]]
+    assert [p for i, p in enumerate(new_pids) if i != killed[0]] == [
+        p for i, p in enumerate(pids) if i != killed[0]
+    ]
+
+
+def test_an_initialized_ray_is_used_and_left_running(ray_evaluator):
+    import ray
+
+    # no evaluation: the module's actors hold both CPUs, these actors would only queue
+    other = make_evaluator("ray", CONFIG)
+    assert not other._owns_ray and other.num_workers == 2
+    other.close()
+    assert ray.is_initialized()
