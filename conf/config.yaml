@@ -1,0 +1,31 @@
+# morph_rl training config. `python train.py` composes this file; every group below is a folder
+# of conf/ with one file per choice. The defaults list is also the override order: later entries
+# override earlier ones, command-line overrides come last.
+defaults:
+  - train_schema          # the structured schema (morph_rl.config.TrainConfig): types and keys checked
+  - _self_                # this file's values (below), overridden by the groups and the experiment
+  - augmentation: free    # reward factor of the body: free | symmetric | small | tall
+  - env: bipedal          # terrain: bipedal | hardcore
+  - morphology: legs      # what evolves of the body: legs | legs_hull_density | fixed
+  - policy: mlp           # the seed's 24 -> 40 -> 40 -> 4 tanh MLP
+  - es: pepg              # evolution strategy: pepg | openes | cmaes
+  - evaluator: local      # where rollouts run: serial | local (all cores) | ray
+  - logger: wandb         # wandb (offline by default) | csv | none; metrics.jsonl is always written
+  - experiment: null      # a study's values (paper, smoke, study_a, ...)
+  - debug: null           # `debug=tiny` shrinks any run to seconds
+
+seed: 0
+generations: 1000
+experiment_name: default
+tags: []
+resume: null
+
+hydra:
+  run:
+    # a resumed run continues in its own directory
+    dir: ${or_else:${resume},outputs/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}}
+  sweep:
+    dir: outputs/multirun/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

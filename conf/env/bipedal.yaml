@@ -1,0 +1,3 @@
+# BipedalWalker's normal terrain, 1600 steps.
+terrain: bipedal
+max_episode_steps: null

@@ -1,0 +1,3 @@
+# No evolvable body: the stock walker (or morphology.fixed_body), policy-only baselines.
+name: fixed
+evolve: policy

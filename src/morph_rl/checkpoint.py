@@ -1,0 +1,76 @@
+"""Atomic checkpoints of a training run, and loading a trained genome back from a run directory."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+import torch
+from omegaconf import OmegaConf
+
+CHECKPOINT_DIR = "checkpoints"
+LAST = "last.pt"
+CONFIG_FILE = "config.yaml"
+
+GenomeChoice = Literal["mean", "best_ever", "best_eval"]
+
+
+def checkpoint_path(run_dir: str | Path) -> Path:
+    return Path(run_dir) / CHECKPOINT_DIR / LAST
+
+
+def save_checkpoint(run_dir: str | Path, state: dict[str, Any]) -> Path:
+    """Write ``state`` to ``<run_dir>/checkpoints/last.pt`` atomically (tmp file + rename).
+
+    A kill during the write leaves the previous checkpoint intact.
+    """
+    path = checkpoint_path(run_dir)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".pt.tmp")
+    with tmp.open("wb") as f:
+        torch.save(state, f)
+        f.flush()
+        os.fsync(f.fileno())
+    tmp.replace(path)
+    return path
+
+
+def load_checkpoint(run_dir: str | Path) -> dict[str, Any]:
+    """The last checkpoint of a run, or ``FileNotFoundError`` naming the missing file."""
+    path = checkpoint_path(run_dir)
+    if not path.exists():
+        raise FileNotFoundError(f"no checkpoint at {path}: is {run_dir} a morph_rl run directory?")
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def load_run_config(run_dir: str | Path):
+    """The resolved config a run was started with (``<run_dir>/config.yaml``)."""
+    path = Path(run_dir) / CONFIG_FILE
+    if not path.exists():
+        raise FileNotFoundError(f"no {CONFIG_FILE} in {run_dir}: is it a morph_rl run directory?")
+    from morph_rl.config import TrainConfig
+
+    return OmegaConf.merge(OmegaConf.structured(TrainConfig), OmegaConf.load(path))
+
+
+def load_genome(run_dir: str | Path, which: GenomeChoice = "best_eval"):
+    """A genome of a finished (or checkpointed) run and the genome layout it belongs to.
+
+    Args:
+        run_dir: the run directory.
+        which: ``"mean"`` (the distribution's mean), ``"best_ever"`` (the best sampled member
+            by training fitness) or ``"best_eval"`` (the genome with the best evaluation score;
+            falls back to the mean when the run has not evaluated yet).
+    """
+    from morph_rl.config import validate
+
+    state = load_checkpoint(run_dir)
+    setup = validate(load_run_config(run_dir))
+    genomes = state["genomes"]
+    if which not in ("mean", "best_ever", "best_eval"):
+        raise ValueError(f"which={which!r}; expected 'mean', 'best_ever' or 'best_eval'")
+    genome = genomes.get(which)
+    if genome is None:
+        genome = genomes["mean"]
+    return torch.as_tensor(genome, dtype=torch.float64), setup.layout

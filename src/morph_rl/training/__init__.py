@@ -1,0 +1,1 @@
+"""The training pipeline: the generation loop, its metrics, loggers, checkpoints and media."""

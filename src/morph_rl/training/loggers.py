@@ -1,0 +1,210 @@
+"""Metric sinks: JSONL/CSV in the run directory (always), wandb (offline by default).
+
+A sink that fails warns once and is dropped; the run goes on. The JSONL file is the run's own
+record: the report and resume read it, so it is written first and flushed every generation.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+METRICS_JSONL = "metrics.jsonl"
+METRICS_CSV = "metrics.csv"
+
+
+class MetricLogger:
+    """Base class: ``log(metrics, step)``, ``log_media(...)``, ``close()``."""
+
+    name = "logger"
+
+    def log(self, metrics: Mapping[str, float], step: int) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+    def log_media(self, step: int, image: Path | None = None, video: Path | None = None) -> None:
+        """Log a body picture and an episode video (sinks without media ignore this)."""
+
+    def close(self, status: str = "finished") -> None:
+        """Flush and close."""
+
+
+class JsonlLogger(MetricLogger):
+    """One JSON object per generation, appended and flushed (NaN written as ``NaN``)."""
+
+    name = "jsonl"
+
+    def __init__(self, run_dir: Path) -> None:
+        self.path = Path(run_dir) / METRICS_JSONL
+        self._file = self.path.open("a")
+
+    def log(self, metrics: Mapping[str, float], step: int) -> None:
+        self._file.write(json.dumps({"generation": step, **metrics}) + "\n")
+        self._file.flush()
+
+    def close(self, status: str = "finished") -> None:
+        self._file.close()
+
+
+class CsvLogger(MetricLogger):
+    """``metrics.csv``, rewritten from the JSONL rows whenever a new column appears."""
+
+    name = "csv"
+
+    def __init__(self, run_dir: Path) -> None:
+        self.path = Path(run_dir) / METRICS_CSV
+        self.rows = read_jsonl(Path(run_dir) / METRICS_JSONL)
+        self.columns: list[str] = []
+        for row in self.rows:
+            self._extend_columns(row)
+        self._rewrite()
+
+    def _extend_columns(self, row: Mapping[str, Any]) -> bool:
+        new = [k for k in row if k not in self.columns]
+        self.columns += new
+        return bool(new)
+
+    def _rewrite(self) -> None:
+        tmp = self.path.with_suffix(".csv.tmp")
+        with tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self.columns, restval="")
+            writer.writeheader()
+            writer.writerows(self.rows)
+        tmp.replace(self.path)
+
+    def log(self, metrics: Mapping[str, float], step: int) -> None:
+        row = {"generation": step, **metrics}
+        self.rows.append(row)
+        if self._extend_columns(row) or not self.path.exists():
+            self._rewrite()
+            return
+        with self.path.open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self.columns, restval="").writerow(row)
+
+
+class WandbLogger(MetricLogger):
+    """A wandb run: resolved config, group, tags, metrics, body picture and video as media.
+
+    Args:
+        run_dir: wandb writes its ``wandb/`` folder here (offline runs: ``wandb sync`` later).
+        config: the resolved config (logged as the run's config).
+        mode: ``"offline"`` (default), ``"online"`` or ``"disabled"``.
+        project, entity, group, name, tags: as ``wandb.init``.
+        run_id: an earlier run's id, to continue it on resume.
+    """
+
+    name = "wandb"
+
+    def __init__(
+        self,
+        run_dir: Path,
+        config: Mapping[str, Any],
+        *,
+        mode: str = "offline",
+        project: str = "morph_rl",
+        entity: str | None = None,
+        group: str | None = None,
+        name: str | None = None,
+        tags: list[str] | None = None,
+        run_id: str | None = None,
+    ) -> None:
+        import wandb
+
+        self._wandb = wandb
+        self.run = wandb.init(
+            dir=str(run_dir),
+            config=dict(config),
+            mode=mode,
+            project=project,
+            entity=entity,
+            group=group,
+            name=name,
+            tags=tags,
+            id=run_id,
+            resume="allow" if run_id else None,
+            reinit="finish_previous",
+            settings=wandb.Settings(console="off", x_disable_stats=True),
+        )
+        self.run.define_metric("generation")
+        self.run.define_metric("*", step_metric="generation")
+
+    @property
+    def run_id(self) -> str:
+        return self.run.id
+
+    def log(self, metrics: Mapping[str, float], step: int) -> None:
+        clean = {k: v for k, v in metrics.items() if not (isinstance(v, float) and math.isnan(v))}
+        self.run.log({"generation": step, **clean})
+
+    def log_media(self, step: int, image: Path | None = None, video: Path | None = None) -> None:
+        media = {"generation": step}
+        if image is not None:
+            media["media/body"] = self._wandb.Image(str(image))
+        if video is not None:
+            media["media/episode"] = self._wandb.Video(str(video), format=video.suffix[1:])
+        self.run.log(media)
+
+    def close(self, status: str = "finished") -> None:
+        self.run.finish(exit_code=0 if status == "finished" else 1)
+
+
+class Loggers:
+    """Fan-out to several sinks; a failing sink warns once and is dropped."""
+
+    def __init__(self, sinks: list[MetricLogger]) -> None:
+        self.sinks = list(sinks)
+
+    def _each(self, method: str, *args, **kwargs) -> None:
+        for sink in list(self.sinks):
+            try:
+                getattr(sink, method)(*args, **kwargs)
+            except Exception as err:  # a logger must never stop a run
+                log.warning(
+                    "%s logger failed in %s (%s); continuing without it", sink.name, method, err
+                )
+                self.sinks.remove(sink)
+
+    def log(self, metrics: Mapping[str, float], step: int) -> None:
+        self._each("log", metrics, step)
+
+    def log_media(self, step: int, image: Path | None = None, video: Path | None = None) -> None:
+        self._each("log_media", step, image=image, video=video)
+
+    def close(self, status: str = "finished") -> None:
+        self._each("close", status)
+
+    def find(self, cls: type) -> MetricLogger | None:
+        return next((s for s in self.sinks if isinstance(s, cls)), None)
+
+
+def read_jsonl(path: Path) -> list[dict[str, Any]]:
+    """Rows of a metrics file; a truncated last line (a kill mid-write) is dropped."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    rows = []
+    lines = path.read_text().splitlines()
+    for i, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            if i == len(lines) - 1:
+                break
+            raise
+    return rows
+
+
+def truncate_jsonl(path: Path, last_generation: int) -> None:
+    """Keep the rows up to ``last_generation`` (a resume drops rows after its checkpoint)."""
+    rows = [r for r in read_jsonl(path) if r["generation"] <= last_generation]
+    tmp = Path(path).with_suffix(".jsonl.tmp")
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    tmp.replace(path)

@@ -1,0 +1,82 @@
+"""What a generation records: population returns, body statistics and evolution speed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from morph_rl.augmentations import Augmentation
+from morph_rl.evaluation.rollout import EpisodeResults
+from morph_rl.morphology import (
+    STOCK_LEG_AREA,
+    MorphologySpec,
+    asymmetry,
+    leg_area,
+    shorter_leg_height,
+)
+
+
+def _stats(prefix: str, values: np.ndarray) -> dict[str, float]:
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return {f"{prefix}_{s}": float("nan") for s in ("mean", "max", "min", "std")}
+    return {
+        f"{prefix}_mean": float(finite.mean()),
+        f"{prefix}_max": float(finite.max()),
+        f"{prefix}_min": float(finite.min()),
+        f"{prefix}_std": float(finite.std()),
+    }
+
+
+def population_metrics(results: EpisodeResults) -> dict[str, float]:
+    """``train/...``: member-mean returns (augmented, raw, shaped fitness) and episode stats."""
+    means = results.member_means()
+    return {
+        **_stats("train/return", means["return"]),
+        **_stats("train/raw_return", means["raw_return"]),
+        **_stats("train/fitness", means["fitness"]),
+        "train/episode_length_mean": float(results.lengths.mean()),
+        "train/fall_fraction": float(results.fell.mean()),
+        "train/failed_episodes": int(results.failed.sum()),
+    }
+
+
+def body_metrics(
+    prefix: str, body: np.ndarray, spec: MorphologySpec, augmentation: Augmentation
+) -> dict[str, float]:
+    """``body/<prefix>/...``: each evolvable size in physical units and the derived quantities."""
+    full = spec.full_body(body)
+    metrics = {f"body/{prefix}/{name}": float(v) for name, v in spec.as_dict(body).items()}
+    area = float(leg_area(full))
+    metrics.update(
+        {
+            f"body/{prefix}/leg_area": area,
+            f"body/{prefix}/leg_area_pct": 100.0 * area / STOCK_LEG_AREA,
+            f"body/{prefix}/shorter_leg_height": float(shorter_leg_height(full)),
+            f"body/{prefix}/asymmetry": float(asymmetry(full)),
+            f"body/{prefix}/factor": augmentation.factor(full),
+        }
+    )
+    return metrics
+
+
+def evolution_speed(previous: np.ndarray | None, current: np.ndarray, spec: MorphologySpec):
+    """The seed's evolution speed: L2 norm of the change of the body between generations.
+
+    Measured on the body relative to the original (``body / original``), so that sizes in px,
+    the hull scale and the density count alike; NaN at the first generation.
+    """
+    if previous is None or spec.dim == 0:
+        return float("nan") if previous is None else 0.0
+    return float(np.linalg.norm(spec.normalize(current) - spec.normalize(previous)))
+
+
+def eval_metrics(prefix: str, results: EpisodeResults) -> dict[str, float]:
+    """``eval/<prefix>/...``: mean and std over the evaluation episodes (one genome)."""
+    out = {}
+    for name, values in (("return", results.returns), ("raw_return", results.raw_returns)):
+        v = np.where(results.failed, np.nan, values).ravel()
+        out[f"eval/{prefix}/{name}_mean"] = float(np.mean(v))
+        out[f"eval/{prefix}/{name}_std"] = float(np.std(v))
+    out[f"eval/{prefix}/episode_length_mean"] = float(results.lengths.mean())
+    out[f"eval/{prefix}/fall_fraction"] = float(results.fell.mean())
+    return out
