@@ -1,0 +1,70 @@
+"""Analysis of what training runs wrote: loading runs, the seed paper's figures, summary tables.
+
+>>> from morph_rl.analysis import load_runs, plot_bodies  # doctest: +SKIP
+>>> runs, skipped = load_runs(["outputs/multirun/2025-01-01/12-00-00"])  # doctest: +SKIP
+>>> plot_bodies(runs, "fig4_bodies.png")  # doctest: +SKIP
+
+The command line is :mod:`morph_rl.report`.
+"""
+
+from __future__ import annotations
+
+from morph_rl.analysis.figures import (
+    AUGMENTATION_COLORS,
+    SOLVED_THRESHOLD,
+    aggregate,
+    augmentation_color,
+    body_extent,
+    draw_body,
+    plot_bodies,
+    plot_evolution_speed,
+    plot_training_curves,
+    smooth,
+)
+from morph_rl.analysis.runs import (
+    Metrics,
+    Run,
+    RunGroup,
+    RunLoadError,
+    SkippedRun,
+    find_run_dirs,
+    group_runs,
+    load_run,
+    load_runs,
+    read_metrics,
+)
+from morph_rl.analysis.summary import (
+    first_solved,
+    run_summary,
+    summarize,
+    summary_markdown,
+    write_summary,
+)
+
+__all__ = [
+    "AUGMENTATION_COLORS",
+    "SOLVED_THRESHOLD",
+    "Metrics",
+    "Run",
+    "RunGroup",
+    "RunLoadError",
+    "SkippedRun",
+    "aggregate",
+    "augmentation_color",
+    "body_extent",
+    "draw_body",
+    "find_run_dirs",
+    "first_solved",
+    "group_runs",
+    "load_run",
+    "load_runs",
+    "plot_bodies",
+    "plot_evolution_speed",
+    "plot_training_curves",
+    "read_metrics",
+    "run_summary",
+    "smooth",
+    "summarize",
+    "summary_markdown",
+    "write_summary",
+]

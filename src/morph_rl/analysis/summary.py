@@ -1,0 +1,462 @@
+"""The numbers behind the figures: per-run and per-augmentation summaries, as markdown and JSON.
+
+Conventions, stated once and repeated in the report:
+
+* "final" is each run's last logged row (for evaluation returns, its last evaluation row), so runs
+  of unequal length are summarized where each one ended;
+* ``±`` is the standard deviation over the runs (seeds) of a group, ``ddof=0``;
+* a run is *solved* at the first evaluation whose raw return of the distribution mean genome
+  (``eval/mean/raw_return_mean``) is strictly above the threshold (300); the generations and env
+  steps of that row are reported, and a group's value is the mean over its runs that got there.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from morph_rl.analysis.figures import EVAL_AUG, EVAL_RAW, SOLVED_THRESHOLD
+from morph_rl.analysis.runs import Run, SkippedRun, group_runs, nanmean
+from morph_rl.morphology import (
+    LEG_SIZE_NAMES,
+    STOCK_LEG_AREA,
+    STOCK_SHORTER_LEG_HEIGHT,
+    WALKER_DEFAULTS,
+    asymmetry,
+    leg_area,
+    shorter_leg_height,
+)
+
+EVAL_BEST_RAW = "eval/best/raw_return_mean"
+#: Derived body quantities of the table: key, label, stock value.
+BODY_STATS = (
+    ("leg_area_pct", "leg area (% of stock)", 100.0),
+    ("leg_area", "leg area (px²)", STOCK_LEG_AREA),
+    ("shorter_leg_height", "shorter leg height (px)", STOCK_SHORTER_LEG_HEIGHT),
+    ("asymmetry", "asymmetry ‖(v_l − v_r)/v_l‖", 0.0),
+)
+
+
+def _stats(values: Sequence[float]) -> dict[str, Any]:
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return {
+        "mean": float(np.mean(finite)) if finite else math.nan,
+        "std": float(np.std(finite)) if finite else math.nan,
+        "n": len(finite),
+        "values": [None if v is None or not math.isfinite(v) else float(v) for v in values],
+    }
+
+
+def first_solved(run: Run, threshold: float = SOLVED_THRESHOLD) -> tuple[float, float]:
+    """``(generation, env_steps)`` of the first evaluation with raw return above ``threshold``,
+    or ``(nan, nan)``."""
+    raw = run.metrics.get(EVAL_RAW)
+    hits = np.flatnonzero(np.isfinite(raw) & (raw > threshold))
+    if hits.size == 0:
+        return math.nan, math.nan
+    i = hits[0]
+    return float(run.metrics.get("generation")[i]), float(run.metrics.get("train/env_steps")[i])
+
+
+def speed_tenths(run: Run) -> tuple[float, float]:
+    """Mean evolution speed over the first and the last tenth of the run's rows."""
+    speed = run.metrics.get("body/evolution_speed")
+    if speed.size == 0:
+        return math.nan, math.nan
+    k = max(1, math.ceil(speed.size / 10))
+    return float(nanmean(speed[:k])), float(nanmean(speed[-k:]))
+
+
+def final_body(run: Run) -> dict[str, float]:
+    """The last row's mean body: logged sizes, and derived quantities (logged, or computed from
+    the sizes when not logged)."""
+    sizes = run.body("mean")
+    out = {
+        name: sizes.get(name, math.nan) for name in (*LEG_SIZE_NAMES, "hull_scale", "leg_density")
+    }
+    stats = run.body_stats("mean")
+    full = dict(WALKER_DEFAULTS) | sizes
+    have_legs = all(name in sizes for name in LEG_SIZE_NAMES)
+    computed = {
+        "leg_area": float(leg_area(full)),
+        "leg_area_pct": 100 * float(leg_area(full)) / STOCK_LEG_AREA,
+        "shorter_leg_height": float(shorter_leg_height(full)),
+        "asymmetry": float(asymmetry(full)),
+    }
+    for key, _, _ in BODY_STATS:
+        logged = stats.get(key, math.nan)
+        out[key] = logged if math.isfinite(logged) else (computed[key] if have_legs else math.nan)
+    out["factor"] = stats.get("factor", math.nan)
+    return out
+
+
+def run_summary(run: Run, threshold: float = SOLVED_THRESHOLD) -> dict[str, Any]:
+    """One run's final numbers (see the module docstring for what "final" means)."""
+    idx, raw = run.metrics.last_finite(EVAL_RAW)
+    gens = run.metrics.get("generation")
+    _, best = run.metrics.last_finite(EVAL_BEST_RAW)
+    solved_gen, solved_steps = first_solved(run, threshold)
+    first, last = speed_tenths(run)
+    return {
+        "path": str(run.path),
+        "augmentation": run.augmentation,
+        "seed": run.seed,
+        "terrain": run.terrain,
+        "morphology": run.morphology,
+        "experiment_name": run.experiment_name,
+        "status": run.status,
+        "in_progress": run.in_progress,
+        "generations_done": run.generations_done,
+        "generations_planned": run.generations_planned,
+        "env_steps": run.env_steps,
+        "final_eval_generation": None if idx is None else int(gens[idx]),
+        "final_eval_raw": raw,
+        "final_eval_augmented": math.nan if idx is None else float(run.metrics.get(EVAL_AUG)[idx]),
+        "final_eval_best_raw": best,
+        "solved_generation": solved_gen,
+        "solved_env_steps": solved_steps,
+        "body": final_body(run),
+        "original_body": run.original_body,
+        "evolution_speed_first_tenth": first,
+        "evolution_speed_last_tenth": last,
+        "notes": list(run.notes),
+    }
+
+
+def summarize(
+    runs: Sequence[Run],
+    skipped: Sequence[SkippedRun] = (),
+    threshold: float = SOLVED_THRESHOLD,
+) -> dict[str, Any]:
+    """Per-run and per-augmentation-group numbers of a report, as plain data (JSON-ready once
+    NaN is replaced, see :func:`to_jsonable`)."""
+    groups = group_runs(runs)
+    per_run = {str(run.path): run_summary(run, threshold) for run in runs}
+    out_groups: dict[str, Any] = {}
+    for group in groups:
+        rows = [per_run[str(run.path)] for run in group.runs]
+        solved = [r["solved_generation"] for r in rows]
+        reached = [r for r in rows if math.isfinite(r["solved_generation"])]
+        body = {}
+        original = rows[0]["original_body"]
+        for name in (*LEG_SIZE_NAMES, "hull_scale", "leg_density"):
+            stats = _stats([r["body"][name] for r in rows])
+            if stats["n"] == 0 and name not in LEG_SIZE_NAMES:
+                continue
+            stats["original"] = original[name]
+            stats["pct_of_original"] = 100 * stats["mean"] / original[name]
+            body[name] = stats
+        for key, _, _ in (*BODY_STATS, ("factor", "", 1.0)):
+            body[key] = _stats([r["body"][key] for r in rows])
+        gens_done = [r["generations_done"] for r in rows]
+        out_groups[group.label] = {
+            "augmentation": group.augmentation,
+            "context": group.context,
+            "n_runs": len(rows),
+            "seeds": group.seeds,
+            "runs": [r["path"] for r in rows],
+            "in_progress": sum(r["in_progress"] for r in rows),
+            "generations_done": {"min": min(gens_done), "max": max(gens_done)},
+            "env_steps": _stats([r["env_steps"] for r in rows]),
+            "final_eval_raw": _stats([r["final_eval_raw"] for r in rows]),
+            "final_eval_augmented": _stats([r["final_eval_augmented"] for r in rows]),
+            "final_eval_best_raw": _stats([r["final_eval_best_raw"] for r in rows]),
+            "solved": {
+                "threshold": threshold,
+                "n_reached": len(reached),
+                "n_runs": len(rows),
+                "generations": _stats(solved),
+                "env_steps": _stats([r["solved_env_steps"] for r in rows]),
+            },
+            "body": body,
+            "evolution_speed": {
+                "first_tenth": _stats([r["evolution_speed_first_tenth"] for r in rows]),
+                "last_tenth": _stats([r["evolution_speed_last_tenth"] for r in rows]),
+            },
+        }
+    lengths = {run.generations_done for run in runs}
+    notes = []
+    if len(lengths) > 1:
+        notes.append(
+            f"runs have unequal lengths ({min(lengths)}–{max(lengths)} generations): final values "
+            "are each run's last row (evaluation returns: its last evaluation row)"
+        )
+    no_eval = [str(run.path) for run in runs if not run.metrics.has_values(EVAL_RAW)]
+    if no_eval:
+        notes.append(f"{len(no_eval)} run(s) without evaluation rows: no final eval return")
+    return {
+        "solved_threshold": threshold,
+        "std": "standard deviation over runs (seeds), ddof=0",
+        "groups": out_groups,
+        "runs": list(per_run.values()),
+        "in_progress": [
+            {
+                "path": str(run.path),
+                "status": run.status,
+                "generations_done": run.generations_done,
+                "generations_planned": run.generations_planned,
+            }
+            for run in runs
+            if run.in_progress
+        ],
+        "failed": [str(run.path) for run in runs if run.status == "failed"],
+        "skipped": [{"path": str(s.path), "reason": s.reason} for s in skipped],
+        "notes": notes,
+    }
+
+
+# -- formatting -----------------------------------------------------------------------------------
+def to_jsonable(value: Any) -> Any:
+    """Replace NaN / inf by ``None`` and paths by strings, recursively (strict JSON)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, np.generic):
+        return to_jsonable(value.item())
+    return value
+
+
+def format_steps(steps: float) -> str:
+    """``12345678 -> '12.3M'``."""
+    if not math.isfinite(steps):
+        return "—"
+    for unit, size in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if abs(steps) >= size:
+            return f"{steps / size:.3g}{unit}"
+    return f"{steps:.0f}"
+
+
+def format_mean_std(stats: Mapping[str, Any], fmt: str = ".1f", unit: str = "") -> str:
+    """``'312.4 ± 5.1'`` (no ``±`` for a single run, ``—`` for none). ``fmt="n"`` writes at
+    most one decimal and drops a trailing ``.0`` (generation counts)."""
+    if stats["n"] == 0:
+        return "—"
+
+    def number(x: float) -> str:
+        return f"{x:.1f}".removesuffix(".0") if fmt == "n" else f"{x:{fmt}}"
+
+    text = number(stats["mean"])
+    if stats["n"] > 1:
+        text += f" ± {number(stats['std'])}"
+    return text + unit
+
+
+def _format_solved(solved: Mapping[str, Any], key: str) -> str:
+    k, n = solved["n_reached"], solved["n_runs"]
+    if k == 0:
+        return "not reached"
+    stats = solved[key]
+    value = (
+        format_mean_std(stats, "n")
+        if key == "generations"
+        else format_steps(stats["mean"]) + (f" ± {format_steps(stats['std'])}" if k > 1 else "")
+    )
+    return f"{value} ({k}/{n})"
+
+
+def _display_paths(summary: Mapping[str, Any]) -> dict[str, str]:
+    paths = [r["path"] for r in summary["runs"]] + [s["path"] for s in summary["skipped"]]
+    if not paths:
+        return {}
+    root = os.path.commonpath(paths) if len(paths) > 1 else os.path.dirname(paths[0])
+    return {p: os.path.relpath(p, root) if p != root else os.path.basename(p) for p in paths}
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in rows]
+    return lines
+
+
+def summary_markdown(summary: Mapping[str, Any]) -> str:
+    """The report's tables as markdown."""
+    groups = summary["groups"]
+    threshold = summary["solved_threshold"]
+    names = _display_paths(summary)
+    lines = ["# morph_rl report", ""]
+    n_runs = len(summary["runs"])
+    lines += [
+        f"{n_runs} run(s) in {len(groups)} group(s); {len(summary['skipped'])} skipped, "
+        f"{len(summary['in_progress'])} in progress. ± is the {summary['std']}. "
+        f"Final values are each run's last logged row (evaluation returns: its last evaluation "
+        f"row). Solved: the first evaluation of the distribution mean genome with raw return "
+        f"> {threshold:g}; the group value is the mean over the runs that got there (k/n).",
+        "",
+    ]
+    lines += [f"*Note: {note}.*" for note in summary["notes"]]
+    if summary["notes"]:
+        lines.append("")
+
+    lines += ["## Returns", ""]
+    rows = []
+    for label, g in groups.items():
+        gens = g["generations_done"]
+        gen_text = (
+            str(gens["min"]) if gens["min"] == gens["max"] else f"{gens['min']}–{gens['max']}"
+        )
+        seeds = ", ".join("?" if s is None else str(s) for s in g["seeds"])
+        rows.append(
+            [
+                label,
+                f"{g['n_runs']} ({seeds})"
+                + (f", {g['in_progress']} in progress" if g["in_progress"] else ""),
+                gen_text,
+                format_steps(g["env_steps"]["mean"]),
+                format_mean_std(g["final_eval_raw"]),
+                format_mean_std(g["final_eval_augmented"]),
+                format_mean_std(g["final_eval_best_raw"]),
+                _format_solved(g["solved"], "generations"),
+                _format_solved(g["solved"], "env_steps"),
+            ]
+        )
+    lines += _table(
+        [
+            "augmentation",
+            "runs (seeds)",
+            "generations",
+            "env steps (mean)",
+            "final eval raw",
+            "final eval augmented",
+            "final eval raw, best-ever genome",
+            f"generations to {threshold:g}",
+            f"env steps to {threshold:g}",
+        ],
+        rows,
+    )
+
+    lines += ["", "## Final bodies (distribution mean, last row)", ""]
+    labels = list(groups)
+    body_rows = []
+    size_names = [
+        n for n in (*LEG_SIZE_NAMES, "hull_scale", "leg_density")
+        if any(n in g["body"] for g in groups.values())
+    ]  # fmt: skip
+    for name in size_names:
+        unit = "px" if name in LEG_SIZE_NAMES else ("x" if name == "hull_scale" else "")
+        row = [f"{name} ({unit})" if unit else name, f"{WALKER_DEFAULTS[name]:g}"]
+        for label in labels:
+            stats = groups[label]["body"].get(name)
+            if stats is None or stats["n"] == 0:
+                row.append("—")
+            else:
+                row.append(f"{format_mean_std(stats, '.2f')} ({stats['pct_of_original']:.0f} %)")
+        body_rows.append(row)
+    for key, text, stock in BODY_STATS:
+        fmt = ".2f" if key == "asymmetry" else ".1f"
+        row = [text, f"{stock:g}"] + [
+            format_mean_std(groups[lb]["body"][key], fmt) for lb in labels
+        ]
+        body_rows.append(row)
+    body_rows.append(
+        ["augmentation factor", "—"]
+        + [format_mean_std(groups[lb]["body"]["factor"], ".3f") for lb in labels]
+    )
+    lines += _table(["quantity", "stock", *labels], body_rows)
+    lines += ["", "Sizes: mean ± std over seeds, (mean as % of the original size).", ""]
+
+    lines += ["## Evolution speed", ""]
+    rows = []
+    for label, g in groups.items():
+        first, last = g["evolution_speed"]["first_tenth"], g["evolution_speed"]["last_tenth"]
+        ratio = (
+            last["mean"] / first["mean"] if first["n"] and last["n"] and first["mean"] else math.nan
+        )
+        rows.append(
+            [
+                label,
+                format_mean_std(first, ".3g"),
+                format_mean_std(last, ".3g"),
+                f"{ratio:.3g}" if math.isfinite(ratio) else "—",
+            ]
+        )
+    lines += _table(
+        ["augmentation", "first tenth of training", "last tenth of training", "last / first"], rows
+    )
+    lines += [
+        "",
+        "Mean of `body/evolution_speed` (L2 norm of the change of the normalized mean body per "
+        "generation) over the first and the last tenth of each run's generations.",
+        "",
+    ]
+
+    lines += ["## Runs", ""]
+    rows = []
+    for r in summary["runs"]:
+        planned = r["generations_planned"]
+        gens = f"{r['generations_done']}/{planned}" if planned else str(r["generations_done"])
+        eval_text = (
+            f"{r['final_eval_raw']:.1f} (gen {r['final_eval_generation']})"
+            if r["final_eval_generation"] is not None
+            else "—"
+        )
+        solved = r["solved_generation"]
+        rows.append(
+            [
+                names.get(r["path"], r["path"]),
+                r["augmentation"],
+                "?" if r["seed"] is None else str(r["seed"]),
+                r["status"],
+                gens,
+                format_steps(r["env_steps"]),
+                eval_text,
+                f"{solved:.0f}" if math.isfinite(solved) else "not reached",
+                "; ".join(n for n in r["notes"] if not n.startswith("no summary.json")) or "",
+            ]
+        )
+    lines += _table(
+        [
+            "run",
+            "augmentation",
+            "seed",
+            "status",
+            "generations",
+            "env steps",
+            "final eval raw",
+            f"gen to {threshold:g}",
+            "notes",
+        ],
+        rows,
+    )
+
+    lines += ["", "## In progress", ""]
+    if summary["in_progress"]:
+        for r in summary["in_progress"]:
+            planned = r["generations_planned"]
+            done = f"{r['generations_done']}/{planned}" if planned else str(r["generations_done"])
+            lines.append(f"- `{names.get(r['path'], r['path'])}`: {r['status']}, generation {done}")
+    else:
+        lines.append("None.")
+    if summary["failed"]:
+        lines += ["", "## Failed (drawn up to where they stopped)", ""]
+        lines += [f"- `{names.get(p, p)}`" for p in summary["failed"]]
+    lines += ["", "## Skipped", ""]
+    if summary["skipped"]:
+        lines += [
+            f"- `{names.get(s['path'], s['path'])}`: {s['reason']}" for s in summary["skipped"]
+        ]
+    else:
+        lines.append("None.")
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(summary: Mapping[str, Any], out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``summary.md`` and ``summary.json`` (strict JSON: NaN as null) into ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    md_path, json_path = out_dir / "summary.md", out_dir / "summary.json"
+    md_path.write_text(summary_markdown(summary), encoding="utf-8")
+    json_path.write_text(
+        json.dumps(to_jsonable(summary), indent=2, allow_nan=False) + "\n", encoding="utf-8"
+    )
+    return md_path, json_path

@@ -1,0 +1,144 @@
+"""Report on training runs: the seed paper's Figures 4-6 and a summary table.
+
+Usage::
+
+    python -m morph_rl.report outputs/multirun/2025-01-01/12-00-00 [more run or sweep dirs]
+        [--out REPORT_DIR] [--solved 300]
+
+Writes ``fig4_bodies.png``, ``fig5_training_curves.png``, ``fig6_evolution_speed.png``,
+``summary.md`` and ``summary.json`` into ``REPORT_DIR`` (default: ``<first dir>/report``).
+Damaged runs are skipped and listed with the reason; runs still in progress are drawn and flagged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from morph_rl.analysis import (
+    SOLVED_THRESHOLD,
+    Run,
+    SkippedRun,
+    load_runs,
+    plot_bodies,
+    plot_evolution_speed,
+    plot_training_curves,
+    summarize,
+    summary_markdown,
+    write_summary,
+)
+
+log = logging.getLogger(__name__)
+
+FIGURES = {
+    "fig4": "fig4_bodies.png",
+    "fig5": "fig5_training_curves.png",
+    "fig6": "fig6_evolution_speed.png",
+}
+
+
+class NoRunsError(RuntimeError):
+    """Nothing usable was found under the given directories."""
+
+
+@dataclass
+class Report:
+    """What :func:`write_report` wrote and the data it used."""
+
+    out_dir: Path
+    files: dict[str, Path]
+    summary: dict[str, Any]
+    runs: list[Run] = field(default_factory=list)
+    skipped: list[SkippedRun] = field(default_factory=list)
+
+    @property
+    def markdown(self) -> str:
+        return summary_markdown(self.summary)
+
+
+def write_report(
+    paths: Sequence[str | Path],
+    out_dir: str | Path | None = None,
+    *,
+    solved: float = SOLVED_THRESHOLD,
+) -> Report:
+    """Load every run under ``paths`` and write the figures and the summary into ``out_dir``.
+
+    Raises:
+        FileNotFoundError: a path does not exist.
+        NoRunsError: no run directory was found, or every one was skipped.
+    """
+    if not paths:
+        raise NoRunsError("no directories given")
+    runs, skipped = load_runs(paths)
+    if not runs:
+        where = ", ".join(str(p) for p in paths)
+        if skipped:
+            reasons = "\n".join(f"  {s.path}: {s.reason}" for s in skipped)
+            raise NoRunsError(f"no usable runs under {where}; all were skipped:\n{reasons}")
+        raise NoRunsError(
+            f"no run directories (with metrics.jsonl or config.yaml) found under {where}"
+        )
+    out = Path(out_dir) if out_dir is not None else Path(paths[0]) / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    files = {
+        "fig4": out / FIGURES["fig4"],
+        "fig5": out / FIGURES["fig5"],
+        "fig6": out / FIGURES["fig6"],
+    }
+    plot_bodies(runs, files["fig4"])
+    plot_training_curves(runs, files["fig5"], solved=solved)
+    plot_evolution_speed(runs, files["fig6"])
+    summary = summarize(runs, skipped, threshold=solved)
+    files["summary_md"], files["summary_json"] = write_summary(summary, out)
+    return Report(out, files, summary, runs, skipped)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m morph_rl.report",
+        description="Figures 4-6 of the seed paper and a summary table from run/sweep directories.",
+    )
+    parser.add_argument(
+        "dirs", nargs="+", type=Path, help="run directories and/or sweep (multirun) directories"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=None, help="report directory (default: <first dir>/report)"
+    )
+    parser.add_argument(
+        "--solved",
+        type=float,
+        default=SOLVED_THRESHOLD,
+        help="raw evaluation return that counts as solved (default: %(default)s)",
+    )
+    parser.add_argument("-q", "--quiet", action="store_true", help="print only where it wrote")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        report = write_report(args.dirs, args.out, solved=args.solved)
+    except FileNotFoundError as err:
+        parser.error(str(err))
+    except NoRunsError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(f"wrote report to {report.out_dir}")
+    for path in report.files.values():
+        print(f"  {path}")
+    if not args.quiet:
+        print()
+        print(report.markdown)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,146 @@
+"""The report command on a clean synthetic sweep: files written, numbers equal to the metrics."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from morph_rl.analysis import load_runs
+from morph_rl.morphology import LEG_SIZE_NAMES, WALKER_DEFAULTS
+from morph_rl.report import FIGURES, main
+
+
+@pytest.fixture(scope="module")
+def report(clean_sweep, tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    assert main([str(clean_sweep.path), "--out", str(out), "-q"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    return out, summary, (out / "summary.md").read_text()
+
+
+def _rows(path):
+    # parsed independently of the package
+    return [json.loads(line) for line in (path / "metrics.jsonl").read_text().splitlines()]
+
+
+def _last_eval(rows, key):
+    return [r[key] for r in rows if key in r and math.isfinite(r[key])][-1]
+
+
+def test_writes_figures_and_summaries(report):
+    out, summary, markdown = report
+    for name in FIGURES.values():
+        data = (out / name).read_bytes()
+        assert data.startswith(b"\x89PNG") and len(data) > 10_000, name
+    assert set(summary["groups"]) == {"free", "symmetric"}
+    assert summary["skipped"] == [] and summary["in_progress"] == []
+    assert "## Returns" in markdown and "## Final bodies" in markdown
+
+
+def test_default_out_dir_and_printed_table(clean_sweep, tmp_path, capsys):
+    import shutil
+
+    sweep = tmp_path / "sweep"
+    shutil.copytree(clean_sweep.path, sweep)
+    assert main([str(sweep)]) == 0
+    printed = capsys.readouterr().out
+    assert f"wrote report to {sweep / 'report'}" in printed
+    assert "| free |" in printed and (sweep / "report" / "summary.md").is_file()
+    # the report folder, now inside the sweep, is not mistaken for a run
+    runs, skipped = load_runs([sweep])
+    assert len(runs) == 4 and skipped == []
+
+
+@pytest.mark.parametrize("aug", ["free", "symmetric"])
+def test_final_eval_mean_std_over_seeds(report, clean_sweep, aug):
+    _, summary, markdown = report
+    runs = [r for r in clean_sweep.runs.values() if r.augmentation == aug]
+    for key, name in (
+        ("eval/mean/raw_return_mean", "final_eval_raw"),
+        ("eval/mean/return_mean", "final_eval_augmented"),
+        ("eval/best/raw_return_mean", "final_eval_best_raw"),
+    ):
+        finals = [_last_eval(_rows(r.path), key) for r in runs]
+        stats = summary["groups"][aug][name]
+        assert stats["mean"] == pytest.approx(np.mean(finals))
+        assert stats["std"] == pytest.approx(np.std(finals))
+        assert stats["n"] == 2
+    raw = [_last_eval(_rows(r.path), "eval/mean/raw_return_mean") for r in runs]
+    aug_ret = [_last_eval(_rows(r.path), "eval/mean/return_mean") for r in runs]
+    row = next(line for line in markdown.splitlines() if line.startswith(f"| {aug} |"))
+    assert f"{np.mean(raw):.1f} ± {np.std(raw):.1f}" in row
+    assert f"{np.mean(aug_ret):.1f} ± {np.std(aug_ret):.1f}" in row
+
+
+def test_generations_and_steps_to_solved(report, clean_sweep):
+    _, summary, markdown = report
+    by_path = {r["path"]: r for r in summary["runs"]}
+    for run in clean_sweep.runs.values():
+        solved_at = run.solved_at
+        got = by_path[str(run.path.resolve())]
+        if solved_at is None:
+            assert got["solved_generation"] is None
+            continue
+        assert got["solved_generation"] == solved_at
+        row = next(r for r in _rows(run.path) if r["generation"] == solved_at)
+        assert got["solved_env_steps"] == row["train/env_steps"]
+    free = summary["groups"]["free"]["solved"]
+    assert free["n_reached"] == 2 and free["generations"]["mean"] == pytest.approx(22.5)
+    assert "22.5 ± 2.5 (2/2)" in markdown
+    sym_row = next(line for line in markdown.splitlines() if line.startswith("| symmetric |"))
+    assert sym_row.count("not reached") == 2
+
+
+def test_final_body_sizes_and_stats(report, clean_sweep):
+    _, summary, markdown = report
+    runs = [r for r in clean_sweep.runs.values() if r.augmentation == "free"]
+    last = [_rows(r.path)[-1] for r in runs]
+    body = summary["groups"]["free"]["body"]
+    for name in LEG_SIZE_NAMES:
+        values = [row[f"body/mean/{name}"] for row in last]
+        assert body[name]["mean"] == pytest.approx(np.mean(values))
+        assert body[name]["pct_of_original"] == pytest.approx(
+            100 * np.mean(values) / WALKER_DEFAULTS[name]
+        )
+    for key in ("leg_area_pct", "asymmetry", "shorter_leg_height"):
+        assert body[key]["mean"] == pytest.approx(
+            np.mean([row[f"body/mean/{key}"] for row in last])
+        )
+    area = np.mean([row["body/mean/leg_area_pct"] for row in last])
+    area_row = next(line for line in markdown.splitlines() if line.startswith("| leg area (%"))
+    assert f"{area:.1f}" in area_row
+
+
+def test_evolution_speed_tenths(report, clean_sweep):
+    _, summary, _ = report
+    runs = [r for r in clean_sweep.runs.values() if r.augmentation == "symmetric"]
+    firsts, lasts = [], []
+    for run in runs:
+        speed = np.array([r["body/evolution_speed"] for r in _rows(run.path)], dtype=float)
+        firsts.append(np.nanmean(speed[:3]))  # 30 generations: a tenth is 3 rows
+        lasts.append(np.nanmean(speed[-3:]))
+    got = summary["groups"]["symmetric"]["evolution_speed"]
+    assert got["first_tenth"]["mean"] == pytest.approx(np.mean(firsts))
+    assert got["last_tenth"]["mean"] == pytest.approx(np.mean(lasts))
+    assert got["first_tenth"]["mean"] > got["last_tenth"]["mean"]
+
+
+def test_no_runs_found(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert main([str(tmp_path / "empty")]) == 1
+    assert "no run directories" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as err:
+        main([str(tmp_path / "missing")])
+    assert err.value.code == 2
+    assert "no such directory" in capsys.readouterr().err
+
+
+def test_all_runs_skipped_is_an_error(tmp_path, capsys):
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "metrics.jsonl").write_text("")
+    assert main([str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "all were skipped" in err and "no config.yaml" in err
