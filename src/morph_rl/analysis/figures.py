@@ -418,7 +418,9 @@ def plot_training_curves(
         ax.set_ylabel(f"evaluation return ({what})")
         ax.set_title(f"{what} vs {'generations' if xkey == 'generation' else 'env steps'}")
         ax.grid(alpha=0.3)
-        if xkey != "generation":
+        if xkey == "generation":
+            ax.xaxis.set_major_locator(ticker.MaxNLocator(integer=True))
+        else:
             ax.xaxis.set_major_formatter(ticker.EngFormatter())
     handles, labels = axes[0][0].get_legend_handles_labels()
     if handles:
@@ -496,6 +498,7 @@ def plot_evolution_speed(
             )  # fmt: skip
         handles += ax.get_legend_handles_labels()[0]
         ax.set_xlabel("generation")
+        ax.xaxis.set_major_locator(ticker.MaxNLocator(integer=True))
         ax.set_ylabel("cumulative reward (raw)", color=color)
         ax.tick_params(axis="y", colors=color)
         ax.grid(alpha=0.3)
