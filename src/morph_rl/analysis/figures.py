@@ -282,6 +282,7 @@ def plot_bodies(
     xmax = max(e[1] for e in extents) + 40
     ymin = min(e[2] for e in extents) - 12
     ymax = max(e[3] for e in extents) + 6
+    scale_bar_drawn = False
     for i, key in enumerate(row_keys):
         for j, group in enumerate(groups):
             ax = axes[i][j]
@@ -296,8 +297,9 @@ def plot_bodies(
             ax.set_xlim(xmin, xmax)
             ax.set_ylim(ymin, ymax)
             ax.title.set_color(styles[group.label][0])
-            if i == nrows - 1 and j == 0:
+            if not scale_bar_drawn:
                 _scale_bar(ax)
+                scale_bar_drawn = True
     fig.suptitle(
         f"Final bodies (distribution {which}, last logged generation), to scale in Box2D px; "
         "dashed: stock legs",
@@ -411,7 +413,9 @@ def plot_training_curves(
                 if (xkey, ykey) == ("generation", EVAL_RAW):
                     missing.append(group.label)
                 continue
-            _draw_curve(ax, curve, color, ls, f"{group.label} (n={curve.n_runs})")
+            running = sum(run.in_progress for run in group.runs)
+            extra = f", {running} in progress" if running else ""
+            _draw_curve(ax, curve, color, ls, f"{group.label} (n={curve.n_runs}{extra})")
         if ykey == EVAL_RAW:
             _mark_solved(ax, solved)
         ax.set_xlabel("generation" if xkey == "generation" else "environment steps")

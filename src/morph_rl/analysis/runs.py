@@ -53,17 +53,15 @@ class RunLoadError(ValueError):
 
 
 def _to_float(value: Any) -> float:
-    if value is None or isinstance(value, str | list | dict):
-        if isinstance(value, str):
-            try:
-                return float(value)
-            except ValueError:
-                return math.nan
-        return math.nan
-    try:
+    """A metric value as float; ``None``, text and containers become NaN."""
+    if isinstance(value, bool | int | float):
         return float(value)
-    except (TypeError, ValueError):
-        return math.nan
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return math.nan
+    return math.nan
 
 
 class Metrics:
