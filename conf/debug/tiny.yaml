@@ -6,7 +6,6 @@ es:
 env:
   max_episode_steps: 60
 evaluator:
-  num_workers: 2
   num_slots: 8
 eval:
   every: 2

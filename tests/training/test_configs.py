@@ -1,0 +1,86 @@
+from __future__ import annotations
+
+import pytest
+
+from morph_rl.config import validate
+
+from .conftest import CONF, compose_config
+
+GROUPS = {
+    group.name: sorted(p.stem for p in group.glob("*.yaml"))
+    for group in CONF.iterdir()
+    if group.is_dir()
+}
+
+
+def test_every_group_has_its_choices():
+    assert set(GROUPS["augmentation"]) >= {"free", "symmetric", "small", "tall"}
+    assert set(GROUPS["env"]) == {"bipedal", "hardcore"}
+    assert set(GROUPS["morphology"]) == {"legs", "legs_hull_density", "fixed"}
+    assert set(GROUPS["es"]) == {"pepg", "openes", "cmaes"}
+    assert set(GROUPS["evaluator"]) == {"serial", "local", "ray"}
+    assert set(GROUPS["logger"]) == {"wandb", "csv", "none"}
+    assert {"paper", "smoke"} <= set(GROUPS["experiment"])
+
+
+@pytest.mark.parametrize(
+    ("group", "choice"), [(g, c) for g, choices in GROUPS.items() for c in choices]
+)
+def test_every_config_composes_and_instantiates(group, choice):
+    cfg = compose_config(f"{group}={choice}")
+    setup = validate(cfg)
+    assert setup.layout.num_params == setup.layout.policy_size + setup.layout.body_size
+    if group == "augmentation":
+        assert setup.augmentation.name == choice
+
+
+def test_defaults_are_the_reference_values():
+    cfg = compose_config()
+    setup = validate(cfg)
+    assert setup.layout.num_params == 2812  # 2804 weights + 8 leg sizes
+    assert cfg.es.population_size == 192 and cfg.es.policy.learning_rate == 0.01
+    assert cfg.es.policy.beta1 == 0.99 and cfg.es.policy.sigma_init == 0.10
+    assert [g.name for g in setup.groups] == ["policy", "body"]
+    # the body group follows the policy's values unless overridden
+    cfg = compose_config("es.policy.sigma_init=0.2", "es.body.learning_rate=0.05")
+    body = validate(cfg).groups[1]
+    assert body.sigma_init == 0.2 and body.learning_rate == 0.05
+    assert cfg.evaluator.backend == "local" and cfg.logger.wandb.mode == "offline"
+
+
+def test_fixed_morphology_evolves_only_the_policy():
+    setup = validate(compose_config("morphology=fixed"))
+    assert setup.layout.num_params == 2804 and setup.layout.body_size == 0
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        (["augmentation.name=wide"], "unknown augmentation 'wide'"),
+        (["es.population_size=7"], "es.population_size=7 must be even with antithetic"),
+        (["+morphology.bounds.leg1_top_w=[9,9]"], "leg1_top_w: min=9 must be < max=9"),
+        (["+morphology.bounds.leg1_top_w=[12,4]"], "leg1_top_w: min=12 must be < max=4"),
+        (["eval.episodes=-1"], "eval.episodes=-1 must be >= 1"),
+        (["evaluator.episodes_per_member=0"], "evaluator.episodes_per_member=0 must be >= 1"),
+        (["env.terrain=moon"], "env.terrain='moon'"),
+        (["es.name=sgd"], "es.name='sgd'"),
+        (["morphology.name=wings"], "unknown morphology 'wings'"),
+        (["augmentation=small", "+augmentation.params.rho=1"], "bad params"),
+    ],
+)
+def test_bad_values_fail_before_any_rollout(overrides, match):
+    with pytest.raises(ValueError, match=match):
+        validate(compose_config(*overrides))
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        ("es.popsize=8", "popsize"),  # unknown key
+        ("es.population_size=lots", "population_size"),  # wrong type
+        ("augmentation=wide", "augmentation"),  # no such choice
+    ],
+)
+def test_unknown_keys_and_wrong_types_fail_at_composition(override, match):
+    with pytest.raises(Exception, match=match):
+        compose_config(override)

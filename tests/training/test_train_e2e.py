@@ -1,0 +1,118 @@
+"""train.py end to end, in subprocesses: smoke runs, sweeps, kill-and-resume, bad configs."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from .conftest import ROOT, read_rows, run_train
+
+
+@pytest.mark.parametrize("augmentation", ["free", "symmetric", "small", "tall"])
+def test_smoke_experiment_trains_end_to_end(tmp_path, augmentation):
+    run_dir = tmp_path / "run"
+    run_train("experiment=smoke", f"augmentation={augmentation}", f"hydra.run.dir={run_dir}")
+    rows = read_rows(run_dir)
+    assert [r["generation"] for r in rows] == list(range(1, len(rows) + 1)) and len(rows) >= 3
+    last = rows[-1]
+    for key in (
+        "train/raw_return_mean",
+        "body/mean/leg_area_pct",
+        "body/evolution_speed",
+        "eval/mean/raw_return_mean",
+        "es/sigma_mean",
+        "time/steps_per_second",
+    ):
+        assert math.isfinite(last[key]), key
+    assert (run_dir / "checkpoints" / "last.pt").stat().st_size > 0
+    assert (run_dir / "metrics.csv").read_text().startswith("generation,")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["status"] == "finished" and summary["augmentation"] == augmentation
+    offline = list((run_dir / "wandb").glob("offline-run-*"))
+    assert offline and list(offline[0].glob("run-*.wandb"))
+    assert (run_dir / "media" / "episode_final.mp4").stat().st_size > 1000
+    assert (run_dir / "media" / "body_final.png").stat().st_size > 1000
+
+
+def test_a_two_run_sweep(tmp_path, tiny):
+    sweep = tmp_path / "sweep"
+    run_train("-m", *tiny, "seed=0,1", f"hydra.sweep.dir={sweep}")
+    for job, seed in (("0", 0), ("1", 1)):
+        rows = read_rows(sweep / job)
+        assert len(rows) == 3
+        assert json.loads((sweep / job / "summary.json").read_text())["seed"] == seed
+    # different seeds, different populations
+    assert (
+        read_rows(sweep / "0")[0]["train/raw_return_mean"]
+        != read_rows(sweep / "1")[0]["train/raw_return_mean"]
+    )
+
+
+def test_a_failed_run_does_not_stop_the_sweep(tmp_path, tiny):
+    sweep = tmp_path / "sweep"
+    proc = run_train("-m", *tiny, "augmentation.name=wide,free", f"hydra.sweep.dir={sweep}")
+    assert "unknown augmentation 'wide'" in proc.stderr + proc.stdout
+    assert not (sweep / "0" / "metrics.jsonl").exists()
+    assert len(read_rows(sweep / "1")) == 3
+
+
+def strip_time(rows):
+    return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]
+
+
+def test_killed_and_resumed_run_ends_with_the_same_numbers(tmp_path):
+    overrides = ["debug=tiny", "logger=none", "generations=8", "eval.every=3"]
+    reference = tmp_path / "reference"
+    run_train(*overrides, f"hydra.run.dir={reference}")
+
+    killed = tmp_path / "killed"
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
+    proc = subprocess.Popen(
+        [sys.executable, str(ROOT / "train.py"), *overrides, f"hydra.run.dir={killed}"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.time() + 240
+    metrics = killed / "metrics.jsonl"
+    while time.time() < deadline:
+        if metrics.exists() and len(metrics.read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the trainer and its workers, mid-run
+    proc.wait()
+    done = len(read_rows(killed))
+    assert 4 <= done < 8, "the kill must land mid-run"
+    assert json.loads((killed / "summary.json").read_text())["status"] == "running"
+
+    run_train(f"resume={killed}")
+    assert strip_time(read_rows(killed)) == strip_time(read_rows(reference))
+    assert json.loads((killed / "summary.json").read_text())["status"] == "finished"
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("es.population_size=7", "es.population_size=7 must be even"),
+        ("augmentation=wide", "Could not find 'augmentation/wide'"),
+        ("eval.episodes=-2", "eval.episodes=-2 must be >= 1"),
+        ("es.popsize=3", "popsize"),
+    ],
+)
+def test_bad_configs_fail_with_a_clear_message_before_any_rollout(
+    tmp_path, tiny, override, message
+):
+    run_dir = tmp_path / "run"
+    proc = run_train(*tiny, override, f"hydra.run.dir={run_dir}", check=False)
+    assert proc.returncode != 0
+    assert message in proc.stderr + proc.stdout
+    assert not (run_dir / "metrics.jsonl").exists()
