@@ -116,3 +116,41 @@ def test_bad_configs_fail_with_a_clear_message_before_any_rollout(
     assert proc.returncode != 0
     assert message in proc.stderr + proc.stdout
     assert not (run_dir / "metrics.jsonl").exists()
+
+
+def test_evaluate_command_scores_and_draws_a_run(tmp_path, tiny):
+    run_dir = tmp_path / "run"
+    run_train(*tiny, "media.video=false", f"hydra.run.dir={run_dir}")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "morph_rl.evaluate",
+            str(run_dir),
+            "--episodes",
+            "4",
+            "--genome",
+            "mean",
+            "--num-workers",
+            "1",
+        ],
+        cwd=ROOT,
+        env=dict(os.environ, SDL_VIDEODRIVER="dummy"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    assert "raw return" in proc.stdout and "solved (raw mean >= 300): no" in proc.stdout
+    result = json.loads((run_dir / "evaluation" / "evaluation.json").read_text())
+    assert result["episodes"] == 4 and math.isfinite(result["raw_return_mean"])
+    assert (run_dir / "evaluation" / "body_mean.png").exists()
+    assert (run_dir / "evaluation" / "episode_mean.mp4").stat().st_size > 1000
+    bad = subprocess.run(
+        [sys.executable, "-m", "morph_rl.evaluate", str(tmp_path / "nothing")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert bad.returncode == 2 and "no config.yaml" in bad.stderr

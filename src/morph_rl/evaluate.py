@@ -1,0 +1,119 @@
+"""Score a trained genome: ``python -m morph_rl.evaluate <run dir> [--episodes 100]``.
+
+Evaluates the run's final or best genome over fixed episode seeds with the plain reward (no
+training shaping), prints mean +/- std of the augmented and the raw return and whether the task
+is solved (raw mean >= 300), and writes a picture of the body and an episode video into
+``<run dir>/evaluation/`` (or ``--out``), with the numbers in ``evaluation.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from morph_rl.checkpoint import load_genome, load_run_config
+from morph_rl.config import validate
+from morph_rl.evaluation.backends import make_evaluator
+from morph_rl.training.media import record_episode, save_body_picture
+
+SOLVED = 300.0
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    which: str = "best_eval",
+    episodes: int = 100,
+    seed: int = 12345,
+    backend: str = "local",
+    num_workers: int | None = None,
+    out_dir: str | Path | None = None,
+    video: bool = True,
+) -> dict:
+    """Evaluate a run's genome; returns the numbers written to ``evaluation.json``."""
+    if episodes < 1:
+        raise ValueError(f"episodes={episodes} must be >= 1")
+    run_dir = Path(run_dir)
+    cfg = load_run_config(run_dir)
+    setup = validate(cfg)
+    genome, layout = load_genome(run_dir, which)
+    seeds = np.random.default_rng([seed]).integers(0, 2**31 - 1, size=episodes)
+    with make_evaluator(backend, setup.rollout, num_workers=num_workers) as evaluator:
+        results = evaluator.evaluate(np.repeat(genome[None].numpy(), episodes, 0), seeds[:, None])
+    raw, augmented = results.raw_returns[:, 0], results.returns[:, 0]
+    spec = layout.morphology
+    body = spec.full_body(layout.body(genome))
+    out = Path(out_dir) if out_dir else run_dir / "evaluation"
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {
+        "run_dir": str(run_dir),
+        "genome": which,
+        "episodes": episodes,
+        "augmentation": cfg.augmentation.name,
+        "raw_return_mean": float(raw.mean()),
+        "raw_return_std": float(raw.std()),
+        "return_mean": float(augmented.mean()),
+        "return_std": float(augmented.std()),
+        "fall_fraction": float(results.fell.mean()),
+        "solved": bool(raw.mean() >= SOLVED),
+        "body": body,
+        "body_picture": str(
+            save_body_picture(
+                body, out / f"body_{which}.png", title=f"{cfg.augmentation.name} ({which})"
+            )
+        ),
+    }
+    if video:
+        path, _ = record_episode(setup.rollout, genome, int(seeds[0]), out / f"episode_{which}")
+        summary["video"] = str(path)
+    (out / "evaluation.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m morph_rl.evaluate", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument("run_dir", help="a training run directory (with checkpoints/last.pt)")
+    parser.add_argument("--genome", default="best_eval", choices=["best_eval", "mean", "best_ever"])
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=12345, help="seed of the episode seeds")
+    parser.add_argument("--backend", default="local", choices=["serial", "local", "ray"])
+    parser.add_argument("--num-workers", type=int, default=None)
+    parser.add_argument("--out", default=None, help="output folder (default: <run>/evaluation)")
+    parser.add_argument("--no-video", action="store_true")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING)
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    try:
+        s = evaluate_run(
+            args.run_dir,
+            args.genome,
+            args.episodes,
+            args.seed,
+            args.backend,
+            args.num_workers,
+            args.out,
+            not args.no_video,
+        )
+    except (FileNotFoundError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"{s['augmentation']} / {s['genome']} genome over {s['episodes']} episodes")
+    print(f"  raw return       {s['raw_return_mean']:8.1f} +/- {s['raw_return_std']:.1f}")
+    print(f"  augmented return {s['return_mean']:8.1f} +/- {s['return_std']:.1f}")
+    print(f"  solved (raw mean >= {SOLVED:.0f}): {'yes' if s['solved'] else 'no'}")
+    print(
+        f"  body picture: {s['body_picture']}"
+        + (f"\n  video: {s['video']}" if "video" in s else "")
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
