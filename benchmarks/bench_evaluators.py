@@ -18,7 +18,10 @@ around one random policy, the original body, one episode each, the stock 1600-st
 
 Every evaluator is built and warmed up (one untimed generation) before the timed rounds; the
 paths run in interleaved rounds and each ratio is taken within a round (the machine is shared),
-the median over rounds is reported. It also times the ES overhead: ``ask`` + ``tell`` of PEPG at
+the median over rounds is reported. Beside wall-clock steps per second it reports steps per
+CPU-second of the process and its workers (read from ``/proc``; Ray's own daemons not counted)
+and CPU-seconds per wall-second: on a machine shared with other jobs a parallel path gets less
+than a core per worker, and the per-CPU figure tells its efficiency apart from that. It also times the ES overhead: ``ask`` + ``tell`` of PEPG at
 population 128 on the 2812-parameter genome, as a fraction of one generation's evaluation of
 128 members by the local back-end.
 """
@@ -108,6 +111,44 @@ def plain_loop(layout: GenomeLayout, genomes: np.ndarray, seeds: np.ndarray) -> 
     elapsed = time.perf_counter() - start
     env.close()
     return steps, elapsed
+
+
+def process_cpu_seconds(pids: list[int]) -> float:
+    """User + system CPU seconds so far of other processes (0 for one that is gone)."""
+    total = 0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                stat = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += int(stat[11]) + int(stat[12])  # utime, stime
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+def ray_actor_pids(class_name: str) -> list[int]:
+    """Pids of this machine's Ray actor processes of a class (Ray titles them ``ray::Class``)."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if f.read().startswith(f"ray::{class_name}".encode()):
+                        pids.append(int(entry))
+            except OSError:
+                continue
+    return pids
+
+
+def timed(
+    run: Callable[[], tuple[int, float]], worker_pids: Callable[[], list[int]] | None = None
+) -> tuple[int, float, float]:
+    """``(steps, wall seconds, CPU seconds of this process and the workers)`` of one run."""
+    pids = worker_pids() if worker_pids is not None else []
+    cpu0, own0 = process_cpu_seconds(pids), time.process_time()
+    steps, wall = run()
+    cpu = process_cpu_seconds(pids) - cpu0 + time.process_time() - own0
+    return steps, wall, cpu
 
 
 def backend_path(evaluator: Evaluator, genomes, seeds) -> Callable[[], tuple[int, float]]:
@@ -201,6 +242,7 @@ def main() -> None:
 
     evaluators: list[Evaluator] = []
     paths: dict[str, Callable[[], tuple[int, float]]] = {}
+    pid_finders: dict[str, Callable[[], list[int]]] = {}
     ray_started = False
     setup = time.perf_counter()
     if {"ray", "evotorch"} & set(args.paths):
@@ -215,6 +257,7 @@ def main() -> None:
             paths[name] = lambda: plain_loop(layout, genomes, seeds)
         elif name == "evotorch":
             paths[name] = make_evotorch_path(layout, center, args.members, args.sigma, workers)
+            pid_finders[name] = lambda: ray_actor_pids("EvaluationActor")
         else:
             kwargs = {} if name == "serial" else {"num_workers": workers}
             if name != "serial":
@@ -222,10 +265,13 @@ def main() -> None:
             evaluator = make_evaluator(name, config, **kwargs)
             evaluators.append(evaluator)
             paths[name] = backend_path(evaluator, genomes, seeds)
+            if name != "serial":
+                pid_finders[name] = lambda ev=evaluator: ev.worker_pids
     for cpw in args.also_chunks_per_worker:
         evaluator = make_evaluator("local", config, num_workers=workers, chunks_per_worker=cpw)
         evaluators.append(evaluator)
         paths[f"local/cpw={cpw}"] = backend_path(evaluator, genomes, seeds)
+        pid_finders[f"local/cpw={cpw}"] = lambda ev=evaluator: ev.worker_pids
     for name in paths:
         if name != "plain":
             paths[name]()  # warm-up: workers started, envs built, actors placed
@@ -233,8 +279,8 @@ def main() -> None:
 
     rounds = []
     for k in range(args.rounds):
-        rounds.append({name: run() for name, run in paths.items()})
-        log.warning("round %d: %s", k, {n: round(s / t) for n, (s, t) in rounds[-1].items()})
+        rounds.append({name: timed(run, pid_finders.get(name)) for name, run in paths.items()})
+        log.warning("round %d: %s", k, {n: round(r[0] / r[1]) for n, r in rounds[-1].items()})
 
     es_seconds = es_overhead(layout.num_params) if "local" in paths else None
     local_gen_seconds = (
@@ -250,11 +296,15 @@ def main() -> None:
     table = {}
     for name in paths:
         sps = [r[name][0] / r[name][1] for r in rounds]
+        per_cpu = [r[name][0] / r[name][2] for r in rounds]
         table[name] = {
             "steps": [r[name][0] for r in rounds],
             "seconds": [r[name][1] for r in rounds],
+            "cpu_seconds": [r[name][2] for r in rounds],
             "steps_per_second": float(np.median(sps)),
             "steps_per_second_rounds": sps,
+            "steps_per_cpu_second": float(np.median(per_cpu)),
+            "cores_busy": float(np.median([r[name][2] / r[name][1] for r in rounds])),
         }
     with make_evaluator("serial", config) as serial:
         lengths = serial.evaluate(genomes, seeds, shaping=NO_SHAPING).lengths[:, 0]
@@ -271,11 +321,17 @@ def main() -> None:
         f"median of {args.rounds} interleaved rounds; load average {load_before[0]:.2f} before, "
         f"{load_after[0]:.2f} after; setup {setup:.0f} s"
     )
-    print("\n| path | env steps | steps/s (median) | steps/s per round |")
-    print("|---|---|---|---|")
+    print(
+        "\n| path | env steps | steps/s (median) | steps/s per round | steps per CPU-second "
+        "| CPU-s / wall-s |"
+    )
+    print("|---|---|---|---|---|---|")
     for name, row in table.items():
         per_round = ", ".join(f"{s:.0f}" for s in row["steps_per_second_rounds"])
-        print(f"| {name} | {row['steps'][0]} | {row['steps_per_second']:.0f} | {per_round} |")
+        print(
+            f"| {name} | {row['steps'][0]} | {row['steps_per_second']:.0f} | {per_round} | "
+            f"{row['steps_per_cpu_second']:.0f} | {row['cores_busy']:.2f} |"
+        )
     print("\n| ratio | median | per round | target |")
     print("|---|---|---|---|")
     for label, row in ratios.items():
