@@ -159,17 +159,16 @@ class PopulationWalkerEnv(EnvBase):
         terminated = ~self._active
         truncated = np.zeros(n, dtype=bool)
         fell = np.zeros(n, dtype=bool)
-        limit = self.max_episode_steps
         step = _stock_step
-        for slot in np.flatnonzero(self._active).tolist():
+        active = np.flatnonzero(self._active)
+        for slot in active.tolist():
             walker = self.walkers[slot]
             self._obs[slot], reward[slot], term, _, _ = step(walker, actions[slot])
-            self._steps[slot] += 1
             if term:
                 terminated[slot] = True
                 fell[slot] = walker.fell
-            elif self._steps[slot] >= limit:
-                truncated[slot] = True
+        self._steps[active] += 1
+        truncated[active] = (self._steps[active] >= self.max_episode_steps) & ~terminated[active]
         done = terminated | truncated
         self._active &= ~done
         # _new_unsafe: the entries are built here with the right shapes; skipping the

@@ -169,13 +169,15 @@ def rollout_episodes(
         if not active.any():
             return results
 
-        policy(td)
-        action = td.get("action").numpy()
+        action = policy(td).get("action")
+        action_np = action.numpy()
         bad = None
-        if not np.isfinite(action).all():
-            bad = ~np.isfinite(action).all(-1)
-            td.set("action", torch.from_numpy(np.where(np.isfinite(action), action, 0.0)))
-        td = env.step(td).get("next")
+        if not np.isfinite(action_np).all():
+            bad = ~np.isfinite(action_np).all(-1)
+            action = torch.from_numpy(np.where(np.isfinite(action_np), action_np, 0.0))
+        # the step only needs the action: a one-entry input keeps TorchRL's copies small
+        step_td = TensorDict._new_unsafe({"action": action}, batch_size=env.batch_size)
+        td = env.step(step_td).get("next")
 
         reward = td.get("reward").numpy()[:, 0].astype(np.float64)
         raw_reward = td.get("raw_reward").numpy()[:, 0]
@@ -185,10 +187,10 @@ def rollout_episodes(
             bad = np.zeros(n, dtype=bool) if bad is None else bad
             bad |= ~np.isfinite(reward) | ~np.isfinite(td.get("observation").numpy()).all(-1)
             failed |= bad & active
-        ret[active] += reward[active]
-        raw[active] += raw_reward[active]
-        last[active] = reward[active]
-        steps[active] += 1
+        np.add(ret, reward, out=ret, where=active)
+        np.add(raw, raw_reward, out=raw, where=active)
+        np.copyto(last, reward, where=active)
+        np.add(steps, 1, out=steps, where=active)
 
         finished = np.flatnonzero(active & (done | failed))
         for slot in finished.tolist():
