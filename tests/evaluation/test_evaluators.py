@@ -78,6 +78,7 @@ def test_serial_matches_evaluate_genomes_and_reuses_its_env(data, reference):
     assert_same(reference, evaluate_genomes(CONFIG, genomes, seeds))
     assert reference.lengths.min() >= 1 and reference.lengths.max() <= 100
     with SerialEvaluator(CONFIG) as evaluator:
+        assert evaluator.num_workers == 1 and evaluator.worker_pids == [os.getpid()]
         assert_same(evaluator.evaluate(genomes, seeds), reference)
         env = next(iter(evaluator._worker._envs.values()))
         assert_same(evaluator.evaluate(genomes, seeds), reference)

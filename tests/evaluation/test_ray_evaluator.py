@@ -4,16 +4,36 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+from dataclasses import fields
 
+import numpy as np
 import pytest
-from test_evaluators import CONFIG, assert_same, population  # same folder, on sys.path
 
 from morph_rl.evaluation.backends import RayEvaluator, make_evaluator
+from morph_rl.evaluation.rollout import EpisodeResults, RolloutConfig
+from morph_rl.genome import GenomeLayout
+from morph_rl.morphology import LEGS
+from morph_rl.policy import MLPSpec
+
+# the same set-up as test_evaluators.py, repeated so that this module stands alone
+CONFIG = RolloutConfig(GenomeLayout(MLPSpec(), LEGS), num_slots=16, max_episode_steps=100)
+
+
+def population(members: int = 8, episodes: int = 2, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    genomes = rng.normal(scale=0.3, size=(members, CONFIG.layout.num_params))
+    return genomes, rng.integers(0, 2**31, size=(members, episodes))
+
+
+def assert_same(a: EpisodeResults, b: EpisodeResults) -> None:
+    for f in fields(EpisodeResults):
+        np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+
 
 pytestmark = [
     pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed"),
-    # Ray's start and the actors' imports dominate; the whole module stays well under a minute
-    pytest.mark.timeout(90),
+    # Ray's start and the actors' imports dominate; the whole module stays under a minute
+    pytest.mark.timeout(60),
 ]
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import abc
 import logging
+import os
 import pickle
 from collections import OrderedDict
 from dataclasses import fields
@@ -68,6 +69,11 @@ class Evaluator(abc.ABC):
     @abc.abstractmethod
     def num_workers(self) -> int:
         """Number of workers (processes or actors) that evaluate chunks in parallel."""
+
+    @property
+    def worker_pids(self) -> list[int]:
+        """Process ids of the workers (this process for an in-process evaluator)."""
+        return [os.getpid()]
 
     def evaluate(
         self,

@@ -192,7 +192,11 @@ class LocalEvaluator(Evaluator):
             )
         else:
             log.warning(
-                "idle worker %d (pid %s) %s (exit code %s); replaced", i, w.pid, reason, exitcode
+                "worker %d (pid %s) %s between chunks (exit code %s); replaced",
+                i,
+                w.pid,
+                reason,
+                exitcode,
             )
 
     def _receive(
