@@ -92,3 +92,11 @@ def test_bad_shapes_are_refused():
         evaluate_genomes(config, population(2), np.arange(3)[:, None])
     with pytest.raises(ValueError, match="genome has 10 values"):
         evaluate_genomes(config, torch.zeros(2, 10), np.arange(2)[:, None])
+
+
+def test_an_env_is_reused_for_a_smaller_population():
+    config = RolloutConfig(LAYOUT, num_slots=6, max_episode_steps=50)
+    env = config.make_env()
+    big = evaluate_genomes(config, population(6), np.arange(6)[:, None], env=env)
+    small = evaluate_genomes(config, population(6)[:2], np.arange(2)[:, None], env=env)
+    np.testing.assert_array_equal(small.raw_returns, big.raw_returns[:2])

@@ -122,6 +122,9 @@ class PopulationWalkerEnv(EnvBase):
         slots = np.arange(n)
         if tensordict is not None and "_reset" in tensordict.keys():
             slots = np.flatnonzero(tensordict.get("_reset").reshape(n).numpy())
+        # an idle slot runs no episode, hence no member (a stale index from an earlier, larger
+        # population would point past the policy's weights)
+        self._members[~self._active] = 0
         seeds = members = None
         if tensordict is not None:
             keys = tensordict.keys()
