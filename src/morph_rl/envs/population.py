@@ -18,15 +18,11 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from gymnasium.envs.box2d.bipedal_walker import BipedalWalker
-
 from morph_rl.envs import MAX_EPISODE_STEPS
 from morph_rl.envs.walker import EvolvableBipedalWalker
 from morph_rl.morphology import LEGS, MorphologySpec
 
 OBS_DIM = 24
-# the walker's step without the info dict: EvolvableBipedalWalker.step only adds info["fell"]
-_stock_step = BipedalWalker.step
 ACTION_DIM = 4
 
 
@@ -162,11 +158,10 @@ class PopulationWalkerEnv(EnvBase):
         terminated = ~self._active
         truncated = np.zeros(n, dtype=bool)
         fell = np.zeros(n, dtype=bool)
-        step = _stock_step
         active = np.flatnonzero(self._active)
         for slot in active.tolist():
             walker = self.walkers[slot]
-            self._obs[slot], reward[slot], term, _, _ = step(walker, actions[slot])
+            self._obs[slot], reward[slot], term = walker.physics_step(actions[slot])
             if term:
                 terminated[slot] = True
                 fell[slot] = walker.fell

@@ -8,6 +8,7 @@ original body it *is* the stock env, step for step.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -24,6 +25,11 @@ SCALE = stock.SCALE
 # The stock hip anchor is 8 px below the hull's origin and scales with the hull.
 _LEG_DOWN_PX = -stock.LEG_DOWN * SCALE
 _HIP_LIMITS = (-0.8, 1.1)
+_SPEED_SCALES = (stock.SPEED_HIP, stock.SPEED_KNEE, stock.SPEED_HIP, stock.SPEED_KNEE)
+_LIDAR_OFFSETS = [
+    (math.sin(1.5 * i / 10.0) * stock.LIDAR_RANGE, math.cos(1.5 * i / 10.0) * stock.LIDAR_RANGE)
+    for i in range(10)
+]
 _KNEE_LIMITS = (-1.6, -0.1)
 
 
@@ -175,9 +181,76 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
             self.joints.append(self.world.CreateJoint(knee))
 
     def step(self, action: np.ndarray):
-        obs, reward, terminated, truncated, info = super().step(action)
-        info["fell"] = self.fell
-        return obs, reward, terminated, truncated, info
+        obs, reward, terminated = self.physics_step(action)
+        return obs, reward, terminated, False, {"fell": terminated and self.fell}
+
+    def physics_step(self, action: np.ndarray):
+        """The stock ``step`` without the numpy-scalar overhead: ``(obs, reward, terminated)``.
+
+        gymnasium's step spends about a third of its time in numpy calls on scalars (``np.clip``
+        and ``np.sign`` of each action, twelve a step). Here they run once on the action array;
+        every value, and every dtype the stock code's arithmetic goes through (the torque cost
+        is float32 for a float32 action), is the same, so the trajectory is the stock one bit
+        for bit (tested over whole episodes).
+        """
+        if self.render_mode == "human":
+            obs, reward, terminated, _, _ = super().step(action)
+            return obs, reward, terminated
+        action = np.asarray(action)
+        magnitude = np.clip(np.abs(action), 0, 1)
+        speeds = np.sign(action).tolist()
+        torques = (stock.MOTORS_TORQUE * magnitude).tolist()
+        joints = self.joints
+        for k, speed_scale in enumerate(_SPEED_SCALES):
+            joints[k].motorSpeed = speed_scale * speeds[k]
+            joints[k].maxMotorTorque = torques[k]
+
+        self.world.Step(1.0 / stock.FPS, 6 * 30, 2 * 30)
+
+        pos = self.hull.position
+        vel = self.hull.linearVelocity
+        for lidar, (dx, dy) in zip(self.lidar, _LIDAR_OFFSETS, strict=True):
+            lidar.fraction = 1.0
+            lidar.p1 = pos
+            lidar.p2 = (pos[0] + dx, pos[1] - dy)
+            self.world.RayCast(lidar, lidar.p1, lidar.p2)
+
+        state = [
+            self.hull.angle,
+            2.0 * self.hull.angularVelocity / stock.FPS,
+            0.3 * vel.x * (stock.VIEWPORT_W / SCALE) / stock.FPS,
+            0.3 * vel.y * (stock.VIEWPORT_H / SCALE) / stock.FPS,
+            joints[0].angle,
+            joints[0].speed / stock.SPEED_HIP,
+            joints[1].angle + 1.0,
+            joints[1].speed / stock.SPEED_KNEE,
+            1.0 if self.legs[1].ground_contact else 0.0,
+            joints[2].angle,
+            joints[2].speed / stock.SPEED_HIP,
+            joints[3].angle + 1.0,
+            joints[3].speed / stock.SPEED_KNEE,
+            1.0 if self.legs[3].ground_contact else 0.0,
+        ]
+        state += [lidar.fraction for lidar in self.lidar]
+
+        self.scroll = pos.x - stock.VIEWPORT_W / SCALE / 5
+        shaping = 130 * pos[0] / SCALE
+        shaping -= 5.0 * abs(state[0])
+        reward = 0
+        if self.prev_shaping is not None:
+            reward = shaping - self.prev_shaping
+        self.prev_shaping = shaping
+        # numpy scalars, one subtraction at a time: the stock code's float32 arithmetic
+        for cost in (0.00035 * stock.MOTORS_TORQUE) * magnitude:
+            reward -= cost
+
+        terminated = False
+        if self.game_over or pos[0] < 0:
+            reward = -100
+            terminated = True
+        if pos[0] > (stock.TERRAIN_LENGTH - stock.TERRAIN_GRASS) * stock.TERRAIN_STEP:
+            terminated = True
+        return np.array(state, dtype=np.float32), reward, terminated
 
     @property
     def fell(self) -> bool:
