@@ -1,0 +1,19 @@
+# @package _global_
+# Study A, learning to walk: free evolution of the 8 leg sizes next to the original body
+# (morphology=fixed), same seed and budget:
+#   bash scripts/run_study.sh A          (both runs side by side, one core each, then the report)
+#   python train.py -m experiment=study_a   (the same runs one after the other)
+experiment_name: study_a
+generations: 100000
+time_limit_minutes: 120      # the budget of each run
+stop_when_solved: true       # stop once the mean genome's 16-episode eval raw return >= 300
+tags: [study_a]
+es:
+  population_size: 128
+eval:
+  every: 10
+  episodes: 16
+hydra:
+  sweeper:
+    params:
+      morphology: legs,fixed
