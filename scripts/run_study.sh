@@ -13,10 +13,11 @@ stamp=$(date +%Y-%m-%d_%H-%M-%S)
 case "$study" in
   A)
     out=outputs/study_a/$stamp
+    mkdir -p "$out"
     for morphology in legs fixed; do
       "$PY" train.py experiment=study_a morphology=$morphology evaluator.num_workers=1 \
         logger.progress_bar=false hydra.run.dir="$out/$morphology" "$@" \
-        > "$out-$morphology.log" 2>&1 &
+        > "$out/$morphology.log" 2>&1 &
     done
     wait
     for morphology in legs fixed; do
