@@ -1,6 +1,7 @@
 """Env throughput on one core: plain gymnasium loop vs the TorchRL population env.
 
-    python benchmarks/bench_env.py [--members 64] [--json out.json]
+    python benchmarks/bench_env.py [--members 64] [--rounds 3] [--max-episode-steps N]
+        [--json out.json]
 
 Measures, in one run pinned to one core, env steps per second of:
 
@@ -12,7 +13,9 @@ Measures, in one run pinned to one core, env steps per second of:
   the walker, with no policy and no TorchRL (resets included).
 
 The episodes are the same in every path: ``--members`` members sampled around one random
-policy (so some fall at once and some stand for the whole 1600 steps), one seed each.
+policy with the original body (so some fall at once and some stand for the whole 1600 steps),
+one seed each. The paths run in interleaved rounds; each ratio is taken within a round (the
+machine is shared) and the median over rounds is reported.
 """
 
 from __future__ import annotations
@@ -21,10 +24,12 @@ import argparse
 import json
 import os
 import time
+from collections.abc import Sequence
+from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch
+from common import markdown_table, memory_kib, plain_loop, ratio_rounds, sample_population
 
 from morph_rl.envs.walker import EvolvableBipedalWalker
 from morph_rl.evaluation.rollout import RolloutConfig, evaluate_genomes
@@ -32,39 +37,19 @@ from morph_rl.genome import GenomeLayout
 from morph_rl.morphology import LEGS
 from morph_rl.policy import MLPSpec, NumpyMLP
 
-
-def sample_members(layout: GenomeLayout, members: int, seed: int) -> torch.Tensor:
-    g = torch.Generator().manual_seed(seed)
-    center = torch.randn(layout.num_params, generator=g, dtype=torch.float64) * 0.2
-    center[layout.slices["body"]] = 0.0
-    return center + torch.randn(members, layout.num_params, generator=g, dtype=torch.float64) * 0.1
+SLOTS = (1, 16, 64)
 
 
-def plain_loop(layout, genomes, seeds) -> tuple[int, float]:
-    env = gym.make("BipedalWalker-v3")
-    weights = layout.split(genomes)[0].numpy()
-    steps, start = 0, time.perf_counter()
-    for w, seed in zip(weights, seeds, strict=True):
-        policy = NumpyMLP(layout.policy, w)
-        obs, _ = env.reset(seed=int(seed))
-        done = False
-        while not done:
-            obs, _, terminated, truncated, _ = env.step(policy(obs))
-            done = terminated or truncated
-            steps += 1
-    return steps, time.perf_counter() - start
-
-
-def record_actions(layout, genomes, seeds) -> list[np.ndarray]:
+def record_actions(layout, genomes, seeds, max_episode_steps: int = 1600) -> list[np.ndarray]:
     """Actions of each episode on the walker (untimed), to replay for the ceiling."""
     env = EvolvableBipedalWalker()
-    weights = layout.split(genomes)[0].numpy()
+    weights = layout.split(torch.as_tensor(genomes))[0].numpy()
     episodes = []
     for w, seed in zip(weights, seeds, strict=True):
         policy = NumpyMLP(layout.policy, w)
         obs, _ = env.reset(seed=int(seed))
         actions = []
-        for _ in range(1600):
+        for _ in range(max_episode_steps):
             action = policy(obs)
             actions.append(action)
             obs, _, terminated, _, _ = env.step(action)
@@ -85,14 +70,110 @@ def replay(episodes, seeds) -> tuple[int, float]:
     return steps, time.perf_counter() - start
 
 
-def torchrl_path(layout, genomes, seeds, slots) -> tuple[int, float]:
-    config = RolloutConfig(layout, num_slots=slots)
+def torchrl_path(layout, genomes, seeds, slots, max_episode_steps=None) -> tuple[int, float]:
+    config = RolloutConfig(layout, num_slots=slots, max_episode_steps=max_episode_steps)
     env = config.make_env()
     start = time.perf_counter()
-    results = evaluate_genomes(config, genomes, seeds[:, None], env=env)
+    results = evaluate_genomes(config, genomes, seeds, env=env)
     elapsed = time.perf_counter() - start
     env.close()
     return int(results.lengths.sum()), elapsed
+
+
+def run_env_benchmark(
+    members: int = 64,
+    seed: int = 0,
+    rounds: int = 3,
+    max_episode_steps: int | None = None,
+    slots: Sequence[int] = SLOTS,
+) -> dict[str, Any]:
+    """Time every path in ``rounds`` interleaved rounds, in this process as it is pinned.
+
+    Returns:
+        The settings, the episode lengths and per path ``steps`` (of the first round; every
+        path but a broken one runs the same steps), ``steps_per_second`` (median over rounds),
+        ``steps_per_second_rounds``, and the medians of the per-round ratios ``vs_plain`` and
+        ``vs_ceiling``.
+    """
+    layout = GenomeLayout(MLPSpec(), LEGS)
+    _, genomes, seeds = sample_population(layout, members, seed)
+    episodes = record_actions(layout, genomes, seeds[:, 0], max_episode_steps or 1600)
+    lengths = np.array([len(a) for a in episodes])
+    paths = {
+        "plain": lambda: plain_loop(layout, genomes, seeds, max_episode_steps),
+        "ceiling": lambda: replay(episodes, seeds[:, 0]),
+        **{
+            f"torchrl/{k}": (lambda k=k: torchrl_path(layout, genomes, seeds, k, max_episode_steps))
+            for k in slots
+        },
+    }
+    results = [{name: run() for name, run in paths.items()} for _ in range(rounds)]
+    table = {}
+    for name in paths:
+        sps = [r[name][0] / r[name][1] for r in results]
+        table[name] = {
+            "steps": results[0][name][0],
+            "steps_per_second": float(np.median(sps)),
+            "steps_per_second_rounds": sps,
+            "vs_plain": ratio_rounds(results, name, "plain")["median"],
+            "vs_ceiling": ratio_rounds(results, name, "ceiling")["median"],
+        }
+    return {
+        "members": members,
+        "seed": seed,
+        "rounds": rounds,
+        "max_episode_steps": max_episode_steps,
+        "cores": sorted(os.sched_getaffinity(0)),
+        "episode_lengths": {
+            "min": int(lengths.min()),
+            "median": int(np.median(lengths)),
+            "max": int(lengths.max()),
+            "total": int(lengths.sum()),
+        },
+        "paths": table,
+    }
+
+
+def pin_to_one_core() -> int:
+    """Pin this process to its first allowed core, one torch thread; returns the core."""
+    core = sorted(os.sched_getaffinity(0))[0]
+    os.sched_setaffinity(0, {core})
+    torch.set_num_threads(1)
+    return core
+
+
+def run_pinned(**kwargs: Any) -> dict[str, Any]:
+    """:func:`run_env_benchmark` on one core (for a child process: the pin is not undone).
+
+    The result also holds this process's ``process_memory_kib`` (peak RSS, RSS, PSS) at the end.
+    """
+    pin_to_one_core()
+    result = run_env_benchmark(**kwargs)
+    result["process_memory_kib"] = memory_kib()
+    return result
+
+
+def format_env(result: dict[str, Any]) -> str:
+    """The summary line and the markdown table of a :func:`run_env_benchmark` result."""
+    lengths = result["episode_lengths"]
+    limit = result["max_episode_steps"] or 1600
+    summary = (
+        f"{result['members']} episodes (time limit {limit}), lengths min {lengths['min']} "
+        f"median {lengths['median']} max {lengths['max']}, {lengths['total']} steps; one core "
+        f"({result['cores']}); median of {result['rounds']} interleaved rounds"
+    )
+    rows = [
+        [
+            name,
+            row["steps"],
+            f"{row['steps_per_second']:.0f}",
+            f"{row['vs_plain']:.2f}x",
+            f"{row['vs_ceiling']:.2f}x",
+        ]
+        for name, row in result["paths"].items()
+    ]
+    table = markdown_table(["path", "env steps", "steps/s", "vs plain", "vs ceiling"], rows)
+    return f"{summary}\n\n{table}"
 
 
 def main() -> None:
@@ -100,55 +181,22 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=64)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--max-episode-steps", type=int, default=None, help="time limit (default: stock 1600)"
+    )
     parser.add_argument("--json", type=str, default=None)
     args = parser.parse_args()
 
-    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    torch.set_num_threads(1)
-    layout = GenomeLayout(MLPSpec(), LEGS)
-    genomes = sample_members(layout, args.members, args.seed)
-    seeds = np.arange(args.members) + 1000 * args.seed
-
-    episodes = record_actions(layout, genomes, seeds)
-    lengths = np.array([len(a) for a in episodes])
-    paths = {
-        "plain": lambda: plain_loop(layout, genomes, seeds),
-        "ceiling": lambda: replay(episodes, seeds),
-        **{
-            f"torchrl/{k}": (lambda k=k: torchrl_path(layout, genomes, seeds, k))
-            for k in (1, 16, 64)
-        },
-    }
-    # interleaved rounds: the machine is shared, so each ratio is taken within one round and
-    # the median over rounds is reported
-    rounds = [{name: run() for name, run in paths.items()} for _ in range(args.rounds)]
-    print(
-        f"{args.members} episodes, lengths min {lengths.min()} median {int(np.median(lengths))} "
-        f"max {lengths.max()}, {lengths.sum()} steps; one core; median of {args.rounds} rounds"
+    result = run_pinned(
+        members=args.members,
+        seed=args.seed,
+        rounds=args.rounds,
+        max_episode_steps=args.max_episode_steps,
     )
-    print("| path | env steps | steps/s | vs plain | vs ceiling |")
-    print("|---|---|---|---|---|")
-    table = {}
-    for name in paths:
-        sps = [r[name][0] / r[name][1] for r in rounds]
-        vs_plain = [s / (r["plain"][0] / r["plain"][1]) for s, r in zip(sps, rounds, strict=True)]
-        vs_ceiling = [
-            s / (r["ceiling"][0] / r["ceiling"][1]) for s, r in zip(sps, rounds, strict=True)
-        ]
-        table[name] = {
-            "steps": rounds[0][name][0],
-            "steps_per_second": float(np.median(sps)),
-            "vs_plain": float(np.median(vs_plain)),
-            "vs_ceiling": float(np.median(vs_ceiling)),
-        }
-        row = table[name]
-        print(
-            f"| {name} | {row['steps']} | {row['steps_per_second']:.0f} | "
-            f"{row['vs_plain']:.2f}x | {row['vs_ceiling']:.2f}x |"
-        )
+    print(format_env(result))
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(table, f, indent=2)
+            json.dump(result["paths"], f, indent=2)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,304 @@
+"""Pieces the benchmark scripts share.
+
+* the population every benchmark evaluates (:func:`sample_population`) and the plain gymnasium
+  loop they compare with (:func:`plain_loop`);
+* timing and process accounting: wall and CPU seconds of a run and of its worker processes
+  (:func:`timed`), peak resident memory of a process (:func:`peak_rss_kib`);
+* per-round ratios and their medians (:func:`ratio_rounds`), for interleaved rounds on a shared
+  machine;
+* the machine description written beside every result (:func:`machine_info`) and markdown
+  tables (:func:`markdown_table`).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from morph_rl.evaluation.base import Evaluator
+from morph_rl.evaluation.rollout import NO_SHAPING
+from morph_rl.genome import GenomeLayout
+from morph_rl.policy import NumpyMLP
+
+#: ``(env steps, wall seconds)`` of one timed run; with :func:`timed`, CPU seconds third.
+Run = Callable[[], tuple[int, float]]
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def sample_population(
+    layout: GenomeLayout, members: int, seed: int, sigma: float = 0.1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Members around one random policy with the original body; one episode seed each.
+
+    The center's policy weights are ``N(0, 0.2^2)``, each member adds ``N(0, sigma^2)`` noise,
+    and every body gene is 0 (the stock body), so the stock ``BipedalWalker-v3`` runs the same
+    episodes as the population env. Around one random policy some members fall at once and some
+    stand until the time limit.
+
+    Returns:
+        ``(center (D,), genomes (members, D), seeds (members, 1))``, float64 and int64.
+    """
+    g = torch.Generator().manual_seed(seed)
+    center = torch.randn(layout.num_params, generator=g, dtype=torch.float64) * 0.2
+    noise = torch.randn(members, layout.num_params, generator=g, dtype=torch.float64) * sigma
+    genomes = center + noise
+    genomes[:, layout.slices["body"]] = 0.0
+    center[layout.slices["body"]] = 0.0
+    seeds = (np.arange(members, dtype=np.int64) + 1000 * seed)[:, None]
+    return center.numpy(), genomes.numpy(), seeds
+
+
+def plain_loop(
+    layout: GenomeLayout,
+    genomes: np.ndarray,
+    seeds: np.ndarray,
+    max_episode_steps: int | None = None,
+) -> tuple[int, float]:
+    """Stock ``gym.make("BipedalWalker-v3")`` and a numpy MLP, one episode after the other.
+
+    Args:
+        layout: the genome layout (only the policy weights are used; the body is the stock one).
+        genomes: ``(M, D)`` genomes.
+        seeds: ``(M, E)`` episode seeds (``(M,)`` is one episode each).
+        max_episode_steps: time limit (``None``: the stock 1600).
+
+    Returns:
+        ``(env steps, wall seconds)``; making the env is not timed.
+    """
+    seeds = np.asarray(seeds).reshape(len(genomes), -1)
+    kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    env = gym.make("BipedalWalker-v3", **kwargs)
+    weights = layout.split(torch.as_tensor(np.asarray(genomes)))[0].numpy()
+    steps, start = 0, time.perf_counter()
+    for w, member_seeds in zip(weights, seeds, strict=True):
+        policy = NumpyMLP(layout.policy, w)
+        for seed in member_seeds:
+            obs, _ = env.reset(seed=int(seed))
+            done = False
+            while not done:
+                obs, _, terminated, truncated, _ = env.step(policy(obs))
+                done = terminated or truncated
+                steps += 1
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps, elapsed
+
+
+def backend_path(evaluator: Evaluator, genomes: np.ndarray, seeds: np.ndarray) -> Run:
+    """One generation of ``genomes`` on ``seeds`` by ``evaluator``, unshaped, as a timed run."""
+
+    def run() -> tuple[int, float]:
+        start = time.perf_counter()
+        results = evaluator.evaluate(genomes, seeds, shaping=NO_SHAPING)
+        return int(results.lengths.sum()), time.perf_counter() - start
+
+    return run
+
+
+def process_cpu_seconds(pids: Sequence[int]) -> float:
+    """User + system CPU seconds so far of other processes (0 for one that is gone)."""
+    total = 0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                stat = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += int(stat[11]) + int(stat[12])  # utime, stime
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+def ray_actor_pids(class_name: str) -> list[int]:
+    """Pids of this machine's Ray actor processes of a class (Ray titles them ``ray::Class``)."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if f.read().startswith(f"ray::{class_name}".encode()):
+                        pids.append(int(entry))
+            except OSError:
+                continue
+    return pids
+
+
+def timed(run: Run, worker_pids: Callable[[], list[int]] | None = None) -> tuple[int, float, float]:
+    """``(steps, wall seconds, CPU seconds of this process and the workers)`` of one run."""
+    pids = worker_pids() if worker_pids is not None else []
+    cpu0, own0 = process_cpu_seconds(pids), time.process_time()
+    steps, wall = run()
+    cpu = process_cpu_seconds(pids) - cpu0 + time.process_time() - own0
+    return steps, wall, cpu
+
+
+def peak_rss_kib(pid: int | None = None) -> int | None:
+    """Peak resident set size (``VmHWM`` of ``/proc/<pid>/status``) in KiB; ``None``: gone."""
+    try:
+        with open(f"/proc/{pid or 'self'}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return None
+
+
+def memory_kib(pid: int | None = None) -> dict[str, int | None]:
+    """Peak and current resident memory of a process, in KiB (``None``: gone or unreadable).
+
+    ``peak_rss_kib`` is ``VmHWM``, the high-water mark of the resident set; it counts pages
+    shared with other processes (a forked worker's share of torch), so ``pss_kib`` (the
+    proportional set size now, from ``smaps_rollup``) is given too.
+    """
+    out: dict[str, int | None] = {"peak_rss_kib": peak_rss_kib(pid), "rss_kib": None}
+    out["pss_kib"] = None
+    try:
+        with open(f"/proc/{pid or 'self'}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    out["rss_kib"] = int(line.split()[1])
+        with open(f"/proc/{pid or 'self'}/smaps_rollup") as f:
+            for line in f:
+                if line.startswith("Pss:"):
+                    out["pss_kib"] = int(line.split()[1])
+    except OSError:
+        pass
+    return out
+
+
+def ratio_rounds(
+    rounds: Sequence[Mapping[str, Sequence[float]]], num: str, den: str
+) -> dict[str, Any]:
+    """Steps/s of path ``num`` over path ``den``, within each round, and the median over rounds.
+
+    Each round maps a path to ``(steps, seconds, ...)``; taking the ratio within a round and the
+    median over rounds keeps a slow spell of a shared machine from favouring one path.
+    """
+    within = [(r[num][0] / r[num][1]) / (r[den][0] / r[den][1]) for r in rounds]
+    return {"median": float(np.median(within)), "rounds": within}
+
+
+def es_overhead_rows(
+    strategies: Sequence[str],
+    generation_seconds: float | None,
+    *,
+    num_params: int = 2812,
+    population_size: int = 128,
+    generations: int = 20,
+    warmup: int = 2,
+) -> dict[str, dict[str, Any]]:
+    """:func:`morph_rl.es.es_overhead` of each strategy, and its share of one generation.
+
+    Args:
+        strategies: registered strategy names.
+        generation_seconds: wall seconds of evaluating one generation of ``population_size``
+            members (``None``: no share is computed).
+        num_params: genome length (2812: the walker's policy and body).
+        population_size: members per generation.
+        generations, warmup: timed and untimed generations of :func:`es_overhead`.
+
+    Returns:
+        Per strategy, :func:`es_overhead`'s dict (mean ``seconds_per_generation`` of ask + tell)
+        plus ``percent_of_local_generation``.
+    """
+    from morph_rl.es import es_overhead
+
+    rows = {}
+    for name in strategies:
+        row = es_overhead(
+            name,
+            num_params=num_params,
+            population_size=population_size,
+            generations=generations,
+            warmup=warmup,
+        )
+        row["percent_of_local_generation"] = (
+            None
+            if not generation_seconds
+            else 100.0 * row["seconds_per_generation"] / generation_seconds
+        )
+        rows[name] = row
+    return rows
+
+
+def cpu_model() -> str:
+    """The CPU's ``model name`` from ``/proc/cpuinfo`` (``platform.processor()`` elsewhere)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _git(*args: str) -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", *args], cwd=REPO, capture_output=True, text=True, timeout=30, check=True
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.rstrip("\n")  # a porcelain line starts with a space
+
+
+def _version(package: str) -> str | None:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def machine_info() -> dict[str, Any]:
+    """The command, the date, the machine, the library versions and the git commit."""
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return {
+        "command": shlex.join([sys.executable, *sys.argv]),
+        "cwd": os.getcwd(),
+        "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "nproc": os.cpu_count(),
+        "usable_cores": len(os.sched_getaffinity(0)),
+        "cpu_model": cpu_model(),
+        "platform": platform.platform(),
+        "load_average": list(os.getloadavg()),
+        "python": platform.python_version(),
+        "versions": {
+            p: _version(p)
+            for p in (
+                "torch",
+                "torchrl",
+                "tensordict",
+                "gymnasium",
+                "box2d",
+                "numpy",
+                "ray",
+                "evotorch",
+            )
+        },
+        "git_commit": _git("rev-parse", "HEAD"),
+        "git_dirty": None if status is None else bool(status),
+        # tracked files with uncommitted changes: the commit alone does not say what ran
+        "git_modified_files": None if status is None else [ln[3:] for ln in status.splitlines()],
+    }
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A GitHub markdown table (cells already formatted, or formatted by ``str``)."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
