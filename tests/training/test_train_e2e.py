@@ -154,3 +154,14 @@ def test_evaluate_command_scores_and_draws_a_run(tmp_path, tiny):
         timeout=120,
     )
     assert bad.returncode == 2 and "no config.yaml" in bad.stderr
+
+
+def test_same_seed_same_run_whatever_the_number_of_workers(tmp_path, tiny):
+    runs = {}
+    for name, overrides in {
+        "serial": ["evaluator=serial"],
+        "local2": ["evaluator=local", "evaluator.num_workers=2"],
+    }.items():
+        run_train(*tiny, *overrides, "media.video=false", f"hydra.run.dir={tmp_path / name}")
+        runs[name] = strip_time(read_rows(tmp_path / name))
+    assert runs["serial"] == runs["local2"]
