@@ -145,10 +145,10 @@ def test_split_rows_is_contiguous_and_balanced():
 def test_killed_worker_is_replaced_and_its_chunk_rerun(local2, data, reference, caplog):
     pids = local2.worker_pids
     victims = kill_once(local2)
-    with caplog.at_level(logging.WARNING, logger="morph_rl.evaluation.local"):
+    with caplog.at_level(logging.WARNING, logger="morph_rl.evaluation"):
         assert_same(local2.evaluate(*data), reference)
     assert victims and victims[0] in pids
-    assert any("re-running it on a new worker" in r.getMessage() for r in caplog.records)
+    assert any("lost its worker" in r.getMessage() for r in caplog.records)
     new_pids = local2.worker_pids
     assert victims[0] not in new_pids
     assert len(set(new_pids) & set(pids)) == 1

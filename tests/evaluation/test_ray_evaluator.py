@@ -85,7 +85,7 @@ def test_killed_actor_is_replaced_and_its_chunk_rerun(ray_evaluator, data, refer
         ray.kill(actor, no_restart=True)
 
     ray_evaluator._on_dispatch = kill
-    with caplog.at_level(logging.WARNING, logger="morph_rl.evaluation.ray_backend"):
+    with caplog.at_level(logging.WARNING, logger="morph_rl.evaluation"):
         assert_same(ray_evaluator.evaluate(*data), reference)
     assert killed and any("re-running it" in r.getMessage() for r in caplog.records)
     new_pids = ray_evaluator.worker_pids

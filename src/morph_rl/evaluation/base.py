@@ -30,7 +30,7 @@ from morph_rl.evaluation.rollout import (
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Evaluator", "RolloutWorker", "assemble", "split_rows"]
+__all__ = ["Evaluator", "RolloutWorker", "assemble", "retry_chunk", "split_rows"]
 
 
 class Evaluator(abc.ABC):
@@ -214,3 +214,30 @@ class RolloutWorker:
         for env in self._envs.values():
             env.close()
         self._envs.clear()
+
+
+def retry_chunk(
+    chunk: int, rows: list[slice], attempts: list[int], pending, max_retries: int, lost: str
+) -> None:
+    """A chunk lost its worker: put it back at the front of ``pending``, or give up.
+
+    Raises:
+        RuntimeError: the chunk was lost more than ``max_retries`` times.
+    """
+    attempts[chunk] += 1
+    r = rows[chunk]
+    if attempts[chunk] > max_retries:
+        raise RuntimeError(
+            f"chunk {chunk} (members {r.start}..{r.stop - 1}) lost its {lost} "
+            f"{attempts[chunk]} times; giving up after max_retries={max_retries}"
+        )
+    log.warning(
+        "chunk %d (members %d..%d) lost its %s; re-running it (retry %d of %d)",
+        chunk,
+        r.start,
+        r.stop - 1,
+        lost,
+        attempts[chunk],
+        max_retries,
+    )
+    pending.appendleft(chunk)

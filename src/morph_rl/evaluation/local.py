@@ -30,7 +30,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from morph_rl.evaluation.base import Evaluator, RolloutWorker, assemble, split_rows
+from morph_rl.evaluation.base import Evaluator, RolloutWorker, assemble, retry_chunk, split_rows
 from morph_rl.evaluation.rollout import EpisodeResults, RewardShaping, RolloutConfig
 
 log = logging.getLogger(__name__)
@@ -158,29 +158,8 @@ class LocalEvaluator(Evaluator):
         failures = 0 if w.ready else w.startup_failures + 1
         self._workers[i] = self._start_worker(failures)
         if w.task is not None and w.task[0] == gen:
-            chunk = w.task[1]
-            attempts[chunk] += 1
-            rows_ = rows[chunk]
-            if attempts[chunk] > self._max_retries:
-                raise RuntimeError(
-                    f"chunk {chunk} (members {rows_.start}..{rows_.stop - 1}) lost its worker "
-                    f"{attempts[chunk]} times (last: pid {w.pid}, {reason}, exit code "
-                    f"{exitcode}); giving up after max_retries={self._max_retries}"
-                )
-            log.warning(
-                "worker %d (pid %s) %s (exit code %s) while evaluating chunk %d "
-                "(members %d..%d); re-running it on a new worker (retry %d of %d)",
-                i,
-                w.pid,
-                reason,
-                exitcode,
-                chunk,
-                rows_.start,
-                rows_.stop - 1,
-                attempts[chunk],
-                self._max_retries,
-            )
-            pending.appendleft(chunk)
+            lost = f"worker {i} (pid {w.pid}, {reason}, exit code {exitcode})"
+            retry_chunk(w.task[1], rows, attempts, pending, self._max_retries, lost)
         elif not w.ready:
             if failures > self._max_retries:
                 raise RuntimeError(

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from morph_rl.evaluation.base import Evaluator, RolloutWorker, assemble, split_rows
+from morph_rl.evaluation.base import Evaluator, RolloutWorker, assemble, retry_chunk, split_rows
 from morph_rl.evaluation.rollout import EpisodeResults, RewardShaping, RolloutConfig
 
 log = logging.getLogger(__name__)
@@ -168,23 +168,10 @@ class RayEvaluator(Evaluator):
                         self._replace(i, f"died ({type(e).__name__})")
                     if g != gen:
                         continue
-                    attempts[chunk] += 1
-                    r = rows[chunk]
-                    if attempts[chunk] > self._max_retries:
-                        raise RuntimeError(
-                            f"chunk {chunk} (members {r.start}..{r.stop - 1}) lost its actor "
-                            f"{attempts[chunk]} times; giving up after "
-                            f"max_retries={self._max_retries}"
-                        ) from e
-                    log.warning(
-                        "chunk %d (members %d..%d) lost its actor; re-running it (retry %d of %d)",
-                        chunk,
-                        r.start,
-                        r.stop - 1,
-                        attempts[chunk],
-                        self._max_retries,
-                    )
-                    pending.appendleft(chunk)
+                    try:
+                        retry_chunk(chunk, rows, attempts, pending, self._max_retries, "actor")
+                    except RuntimeError as err:
+                        raise err from e
                     continue
                 if g == gen:
                     parts[chunk] = result

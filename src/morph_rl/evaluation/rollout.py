@@ -195,8 +195,18 @@ def rollout_episodes(
         finished = np.flatnonzero(active & (done | failed))
         for slot in finished.tolist():
             m, e = tasks[slot_task[slot]]
-            _record(results, m, e, ret[slot], raw[slot], last[slot], steps[slot], fell[slot],
-                    failed[slot], shaping)
+            _record(
+                results,
+                m,
+                e,
+                ret[slot],
+                raw[slot],
+                last[slot],
+                steps[slot],
+                fell[slot],
+                failed[slot],
+                shaping,
+            )
             slot_task[slot] = -1
         free_slots = finished
 
