@@ -106,15 +106,15 @@ class Augmentation:
                 f"unknown augmentation {self.name!r}; expected one of {available_augmentations()}"
             )
         if self.fall_penalty not in ("unscaled", "scaled"):
-            raise ValueError(
-                f"fall_penalty={self.fall_penalty!r}; expected 'unscaled' or 'scaled'"
-            )
+            raise ValueError(f"fall_penalty={self.fall_penalty!r}; expected 'unscaled' or 'scaled'")
         if self.min_factor is not None and not math.isfinite(self.min_factor):
             raise ValueError(f"min_factor={self.min_factor} must be finite or None")
         try:
             self.factor(WALKER_DEFAULTS)
         except TypeError as err:
-            raise ValueError(f"augmentation {self.name!r}: bad params {dict(self.params)}: {err}")
+            raise ValueError(
+                f"augmentation {self.name!r}: bad params {dict(self.params)}: {err}"
+            ) from err
 
     def factor(self, body: Mapping[str, float]) -> float:
         """The utility factor of one full body (physical units)."""
@@ -122,4 +122,3 @@ class Augmentation:
         if self.min_factor is not None:
             value = max(value, self.min_factor)
         return value
-

@@ -56,7 +56,9 @@ class MLPSpec:
             raise ValueError(f"MLP sizes must be positive integers, got {sizes}")
         for name in (self.activation, self.output_activation):
             if name not in _TORCH_ACTIVATIONS:
-                raise ValueError(f"activation {name!r}; expected one of {sorted(_TORCH_ACTIVATIONS)}")
+                raise ValueError(
+                    f"activation {name!r}; expected one of {sorted(_TORCH_ACTIVATIONS)}"
+                )
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
 
     @property
@@ -114,7 +116,9 @@ class PopulationMLP(nn.Module):
         self.spec = spec
         weights = torch.as_tensor(weights, dtype=torch.float32)
         if weights.ndim != 2:
-            raise ValueError(f"weights must be (num_members, num_params), got {tuple(weights.shape)}")
+            raise ValueError(
+                f"weights must be (num_members, num_params), got {tuple(weights.shape)}"
+            )
         for k, (w, b) in enumerate(spec.unflatten(weights)):
             self.register_buffer(f"w{k}", w.contiguous())
             self.register_buffer(f"b{k}", b.contiguous())
@@ -138,7 +142,11 @@ class PopulationMLP(nn.Module):
         # Gathering every layer's weights per slot costs more than the matmuls; slots change
         # member only when an episode ends, so keep the gathered copy until they do.
         cached = getattr(self, "_cache", None)
-        if cached is not None and cached[0].shape == member.shape and torch.equal(cached[0], member):
+        if (
+            cached is not None
+            and cached[0].shape == member.shape
+            and torch.equal(cached[0], member)
+        ):
             return cached[1]
         layers = [
             (getattr(self, f"w{k}")[member], getattr(self, f"b{k}")[member].unsqueeze(1))
@@ -180,9 +188,7 @@ def make_population_policy(
     action_key: NestedKey = "action",
 ) -> PopulationPolicy:
     """The population policy of ``weights`` (``(num_members, spec.num_params)``)."""
-    return PopulationPolicy(
-        PopulationMLP(spec, weights), observation_key, member_key, action_key
-    )
+    return PopulationPolicy(PopulationMLP(spec, weights), observation_key, member_key, action_key)
 
 
 class NumpyMLP:
@@ -201,4 +207,3 @@ class NumpyMLP:
             h = h @ w + b
             h = self._out_act(h) if k == last else self._act(h)
         return h
-

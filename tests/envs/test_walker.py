@@ -37,7 +37,7 @@ def random_actions(seed):
 CONTROLLERS = {
     "heuristic": heuristic,  # walks far, long episodes
     "random": lambda: random_actions(0),  # falls
-    "still": lambda: (lambda obs: np.zeros(4, np.float32)),  # knees give way after ~120 steps
+    "still": lambda: lambda obs: np.zeros(4, np.float32),  # knees give way after ~120 steps
 }
 
 

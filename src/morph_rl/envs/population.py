@@ -68,7 +68,9 @@ class PopulationWalkerEnv(EnvBase):
         self.terrain = terrain
         self.max_episode_steps = int(limit)
         self.walkers = [
-            EvolvableBipedalWalker(render_mode=render_mode, hardcore=terrain == "hardcore", spec=spec)
+            EvolvableBipedalWalker(
+                render_mode=render_mode, hardcore=terrain == "hardcore", spec=spec
+            )
             for _ in range(num_slots)
         ]
         self._obs = np.zeros((num_slots, OBS_DIM), dtype=np.float32)

@@ -75,7 +75,9 @@ class BodyParams(Transform):
     def _ensure_body(self, n: int) -> None:
         if self.body.shape != (n, self.spec.dim):
             self.body = self.original.expand(n, self.spec.dim).clone()
-            self.genes = torch.zeros(n, self.spec.dim) if self.input_units == "genes" else self.body.clone()
+            self.genes = (
+                torch.zeros(n, self.spec.dim) if self.input_units == "genes" else self.body.clone()
+            )
 
     def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
         n = self.parent.batch_size[0]
