@@ -10,7 +10,10 @@ Measures, in one run pinned to one core, env steps per second of:
 * ``torchrl/K``: the population env with ``BodyParams`` and ``AugmentReward`` and the batched
   population policy, ``K`` slots (1, 16, 64), through :func:`rollout_episodes`;
 * ``ceiling``: the simulator's own ceiling: the same episodes replayed from recorded actions on
-  the walker, with no policy and no TorchRL (resets included).
+  the walker, with no policy and no TorchRL (resets included), with the walker's own step (the
+  stock step without its numpy-scalar overhead, the step the population env uses);
+* ``ceiling/stock-step``: the same replay through gymnasium's ``BipedalWalker.step`` (the same
+  trajectories bit for bit, the simulator as gymnasium ships it).
 
 The episodes are the same in every path: ``--members`` members sampled around one random
 policy with the original body (so some fall at once and some stand for the whole 1600 steps),
@@ -30,6 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 from common import markdown_table, memory_kib, plain_loop, ratio_rounds, sample_population
+from gymnasium.envs.box2d.bipedal_walker import BipedalWalker
 
 from morph_rl.envs.walker import EvolvableBipedalWalker
 from morph_rl.evaluation.rollout import RolloutConfig, evaluate_genomes
@@ -59,13 +63,14 @@ def record_actions(layout, genomes, seeds, max_episode_steps: int = 1600) -> lis
     return episodes
 
 
-def replay(episodes, seeds) -> tuple[int, float]:
+def replay(episodes, seeds, stock_step: bool = False) -> tuple[int, float]:
     env = EvolvableBipedalWalker()
+    step = BipedalWalker.step if stock_step else EvolvableBipedalWalker.physics_step
     steps, start = 0, time.perf_counter()
     for actions, seed in zip(episodes, seeds, strict=True):
         env.reset(seed=int(seed))
         for action in actions:
-            env.step(action)
+            step(env, action)
         steps += len(actions)
     return steps, time.perf_counter() - start
 
@@ -102,6 +107,7 @@ def run_env_benchmark(
     paths = {
         "plain": lambda: plain_loop(layout, genomes, seeds, max_episode_steps),
         "ceiling": lambda: replay(episodes, seeds[:, 0]),
+        "ceiling/stock-step": lambda: replay(episodes, seeds[:, 0], stock_step=True),
         **{
             f"torchrl/{k}": (lambda k=k: torchrl_path(layout, genomes, seeds, k, max_episode_steps))
             for k in slots
@@ -117,6 +123,7 @@ def run_env_benchmark(
             "steps_per_second_rounds": sps,
             "vs_plain": ratio_rounds(results, name, "plain")["median"],
             "vs_ceiling": ratio_rounds(results, name, "ceiling")["median"],
+            "vs_stock_step_ceiling": ratio_rounds(results, name, "ceiling/stock-step")["median"],
         }
     return {
         "members": members,
@@ -169,10 +176,12 @@ def format_env(result: dict[str, Any]) -> str:
             f"{row['steps_per_second']:.0f}",
             f"{row['vs_plain']:.2f}x",
             f"{row['vs_ceiling']:.2f}x",
+            f"{row['vs_stock_step_ceiling']:.2f}x",
         ]
         for name, row in result["paths"].items()
     ]
-    table = markdown_table(["path", "env steps", "steps/s", "vs plain", "vs ceiling"], rows)
+    header = ["path", "env steps", "steps/s", "vs plain", "vs ceiling", "vs stock-step ceiling"]
+    table = markdown_table(header, rows)
     return f"{summary}\n\n{table}"
 
 
