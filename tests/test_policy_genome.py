@@ -1,0 +1,69 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from morph_rl.genome import GenomeLayout
+from morph_rl.morphology import FIXED, LEGS
+from morph_rl.policy import MLPSpec, NumpyMLP, PopulationMLP, make_population_policy
+
+
+def test_the_seed_mlp_has_2804_weights_and_the_genome_2812():
+    assert MLPSpec().num_params == 2804
+    layout = GenomeLayout(MLPSpec(), LEGS)
+    assert layout.num_params == 2812
+    assert layout.slices == {"policy": slice(0, 2804), "body": slice(2804, 2812)}
+    names = layout.names()
+    assert len(names) == 2812 and names[0] == "layer0.weight[0,0]"
+    assert names[-8:] == [f"body.{n}" for n in LEGS.names]
+
+
+def test_a_genome_turns_back_into_weights_and_a_physical_body():
+    layout = GenomeLayout(MLPSpec(), LEGS)
+    genome = torch.randn(3, layout.num_params, dtype=torch.float64)
+    weights, genes = layout.split(genome)
+    assert weights.shape == (3, 2804) and genes.shape == (3, 8)
+    np.testing.assert_allclose(layout.body(genome), LEGS.genes_to_body(genes.numpy()))
+    (w0, b0), _, (w2, b2) = layout.policy.unflatten(weights)
+    assert w0.shape == (3, 24, 40) and b2.shape == (3, 4)
+    np.testing.assert_array_equal(w0[1].reshape(-1), weights[1, :960])  # row-major, estool's
+
+
+def test_policy_only_and_body_only_layouts():
+    policy_only = GenomeLayout(MLPSpec(), LEGS, evolve="policy")
+    weights, genes = policy_only.split(torch.zeros(2, 2804))
+    assert policy_only.num_params == 2804 and torch.all(genes == 0)
+    fixed = tuple(float(x) for x in torch.randn(2804))
+    body_only = GenomeLayout(MLPSpec(), LEGS, evolve="body", fixed_policy=fixed)
+    weights, genes = body_only.split(torch.ones(2, 8))
+    assert body_only.num_params == 8 and torch.equal(weights[1], torch.tensor(fixed))
+    assert GenomeLayout(MLPSpec(), FIXED).body_size == 0
+    with pytest.raises(ValueError, match="needs fixed_policy"):
+        GenomeLayout(MLPSpec(), LEGS, evolve="body")
+    with pytest.raises(ValueError, match="genome has 5 values"):
+        policy_only.split(torch.zeros(5))
+
+
+def test_population_policy_matches_one_mlp_per_member_whatever_the_batch():
+    spec = MLPSpec()
+    weights = torch.randn(5, spec.num_params) * 0.3
+    obs = torch.randn(7, 24)
+    member = torch.tensor([4, 0, 2, 2, 1, 3, 0])
+    actions = PopulationMLP(spec, weights)(obs, member)
+    for slot in range(7):
+        single = NumpyMLP(spec, weights[member[slot]].double().numpy())(obs[slot].double().numpy())
+        np.testing.assert_allclose(actions[slot].numpy(), single, atol=1e-5)
+        alone = PopulationMLP(spec, weights)(obs[slot : slot + 1], member[slot : slot + 1])
+        assert torch.equal(alone[0], actions[slot])  # bit for bit, whatever the batch
+
+
+def test_population_policy_is_a_tensordict_module_and_body_conditioning_widens_it():
+    spec = MLPSpec(obs_dim=32)
+    policy = make_population_policy(spec, torch.zeros(2, spec.num_params))
+    td = TensorDict({"observation": torch.randn(2, 32), "member": torch.tensor([1, 0])}, [2])
+    assert policy(td)["action"].shape == (2, 4)
+    assert policy.in_keys == ["observation", "member"] and policy.out_keys == ["action"]
+    with pytest.raises(ValueError, match="needs 3124"):
+        PopulationMLP(spec, torch.zeros(2, 2804))
