@@ -325,6 +325,14 @@ class Trainer:
             self.save()
             self.media(loggers, "final")
             status = "finished"
+        except KeyboardInterrupt:
+            # every finished generation is checkpointed: `resume=<run dir>` continues from here
+            status, reason = "interrupted", "interrupted"
+            log.warning(
+                "interrupted at generation %d; resume with resume=%s",
+                self.state.generation,
+                self.run_dir,
+            )
         except BaseException:
             status = "failed"
             raise
