@@ -145,6 +145,8 @@ def rollout_episodes(
     td = TensorDict(
         {
             "done": torch.ones(n, 1, dtype=torch.bool),
+            "terminated": torch.ones(n, 1, dtype=torch.bool),
+            "truncated": torch.zeros(n, 1, dtype=torch.bool),
             "episode_seed": torch.zeros(n, dtype=torch.int64),
             "member": torch.zeros(n, dtype=torch.int64),
             "body_genes": torch.zeros(n, dim),
