@@ -71,3 +71,24 @@ def test_bad_augmentations_are_refused():
         Augmentation("small", {"rho": 1.0})
     with pytest.raises(ValueError, match="fall_penalty='halved'"):
         Augmentation("free", fall_penalty="halved")
+
+
+def test_a_user_module_is_imported_again_where_the_augmentation_is_unpickled(tmp_path, monkeypatch):
+    import pickle
+    import sys
+
+    from morph_rl import augmentations
+
+    (tmp_path / "user_aug_module.py").write_text(
+        "from morph_rl import register_augmentation\n"
+        "@register_augmentation('test_user_wide')\n"
+        "def wide(body):\n"
+        "    return 1.0 + body['leg1_top_w'] / 80.0\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    aug = Augmentation("test_user_wide", module="user_aug_module")
+    blob = pickle.dumps(aug)
+    # what a fresh worker process sees: neither the module nor the registry entry
+    del augmentations._REGISTRY["test_user_wide"]
+    del sys.modules["user_aug_module"]
+    assert pickle.loads(blob).factor(body()) == pytest.approx(1.1)

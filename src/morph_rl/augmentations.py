@@ -18,6 +18,7 @@ Two choices the papers leave open are parameters of :class:`Augmentation`:
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -93,14 +94,19 @@ class Augmentation:
         params: keyword arguments of the augmentation function (e.g. ``{"rho": 1.0}``).
         min_factor: lower clip of the factor (``None``: no clip, as the reference).
         fall_penalty: ``"unscaled"`` (the reference) or ``"scaled"``.
+        module: the module that registers ``name`` (a user's own augmentation); imported
+            here and again wherever the augmentation is unpickled (evaluation workers).
     """
 
     name: str = "free"
     params: Mapping[str, Any] = field(default_factory=dict)
     min_factor: float | None = 0.0
     fall_penalty: FallPenalty = "unscaled"
+    module: str | None = None
 
     def __post_init__(self) -> None:
+        if self.module:
+            importlib.import_module(self.module)
         if self.name not in _REGISTRY:
             raise ValueError(
                 f"unknown augmentation {self.name!r}; expected one of {available_augmentations()}"
@@ -118,6 +124,9 @@ class Augmentation:
 
     def factor(self, body: Mapping[str, float]) -> float:
         """The utility factor of one full body (physical units)."""
+        if self.name not in _REGISTRY and self.module:
+            # a worker process that unpickled this augmentation has not imported its module yet
+            importlib.import_module(self.module)
         value = float(_REGISTRY[self.name](body, **dict(self.params)))
         if self.min_factor is not None:
             value = max(value, self.min_factor)

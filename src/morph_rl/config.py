@@ -248,6 +248,7 @@ def validate(cfg: TrainConfig | DictConfig) -> Setup:
         dict(cfg.augmentation.params or {}),
         cfg.augmentation.min_factor,
         cfg.augmentation.fall_penalty,
+        cfg.augmentation.module,
     )
     # env
     _choice(cfg.env.terrain, "env.terrain", MAX_EPISODE_STEPS)
