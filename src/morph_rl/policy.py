@@ -94,10 +94,6 @@ class MLPSpec:
             layers.append((w, b))
         return layers
 
-    def init_weights(self, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Zero weights (estool's start: the ES samples around 0)."""
-        return torch.zeros(self.num_params, dtype=torch.float64)
-
 
 class PopulationMLP(nn.Module):
     """One MLP per population member, evaluated for a batch of slots in one batched operation.
