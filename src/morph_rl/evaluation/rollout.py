@@ -97,6 +97,10 @@ class EpisodeResults:
 
         return cls(z(float), z(float), z(float), z(np.int64), z(bool), z(bool))
 
+    def select(self, rows: slice) -> EpisodeResults:
+        """The results of a slice of members."""
+        return EpisodeResults(**{name: value[rows] for name, value in vars(self).items()})
+
     def member_means(self) -> dict[str, np.ndarray]:
         """Mean over each member's episodes (NaN for a member with a failed episode)."""
         nan = np.where(self.failed, np.nan, 0.0)

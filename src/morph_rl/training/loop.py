@@ -247,8 +247,7 @@ class Trainer:
         metrics = {}
         for k, name in enumerate(candidates):
             part = slice(k * e, (k + 1) * e)
-            sub = type(results)(*(getattr(results, f)[part].T for f in vars(results)))
-            metrics.update(M.eval_metrics(name, sub))
+            metrics.update(M.eval_metrics(name, results.select(part)))
             score = metrics[f"eval/{name}/raw_return_mean"]
             best = self.state.best_eval
             if math.isfinite(score) and (best is None or score > best["raw_return_mean"]):
