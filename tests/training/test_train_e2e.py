@@ -165,3 +165,18 @@ def test_same_seed_same_run_whatever_the_number_of_workers(tmp_path, tiny):
         run_train(*tiny, *overrides, "media.video=false", f"hydra.run.dir={tmp_path / name}")
         runs[name] = strip_time(read_rows(tmp_path / name))
     assert runs["serial"] == runs["local2"]
+
+
+def test_body_only_evolution_keeps_a_trained_policy(tmp_path, tiny):
+    source, body_only = tmp_path / "source", tmp_path / "body_only"
+    run_train(*tiny, "media.video=false", f"hydra.run.dir={source}")
+    run_train(
+        *tiny,
+        "media.video=false",
+        "morphology.evolve=body",
+        f"morphology.policy_from={source}",
+        f"hydra.run.dir={body_only}",
+    )
+    rows = read_rows(body_only)
+    assert "es/body/sigma_mean" in rows[-1] and "es/policy/sigma_mean" not in rows[-1]
+    assert rows[-1]["body/evolution_speed"] > 0
