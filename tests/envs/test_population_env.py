@@ -157,3 +157,27 @@ def test_idle_slots_stay_done_until_reset():
     assert done[:, 4:].all() and not done[:, :4].any()
     assert (out["reward"][:, 5:] == 0).all()
     assert out["truncated"][:, 4].all()
+
+
+def test_lockstep_slots_step_exactly_like_single_walkers():
+    from morph_rl.envs.walker import EvolvableBipedalWalker
+
+    env = make_population_env(3, max_episode_steps=300)
+    genes = torch.tensor([[0.0] * 8, [0.4] * 8, [-0.6] * 8])
+    td = env.reset(reset_td(genes, torch.tensor([5, 6, 7])), set_state=True)
+    actions = torch.rand(300, 3, 4, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    outs = []
+    for t in range(300):
+        td = env.step(TensorDict({"action": actions[t]}, batch_size=[3]))["next"]
+        outs.append((td["observation"].clone(), td["raw_reward"][:, 0].clone(), td["done"][:, 0]))
+    for slot in range(3):
+        body = LEGS.genes_to_body(genes[slot].double().numpy())
+        walker = EvolvableBipedalWalker(body=body)
+        walker.reset(seed=5 + slot)
+        for t in range(300):
+            obs, reward, terminated = walker.physics_step(actions[t, slot].numpy())
+            assert torch.equal(outs[t][0][slot], torch.from_numpy(obs))
+            assert outs[t][1][slot].item() == np.float32(reward)
+            if terminated:
+                assert outs[t][2][slot]
+                break

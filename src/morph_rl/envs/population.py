@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from gymnasium.envs.box2d.bipedal_walker import MOTORS_TORQUE
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
@@ -160,10 +161,18 @@ class PopulationWalkerEnv(EnvBase):
         terminated = ~self._active
         truncated = np.zeros(n, dtype=bool)
         fell = np.zeros(n, dtype=bool)
+        # the action's motor commands for every slot at once (the walker's physics_step does
+        # the same for one action)
+        magnitude = np.clip(np.abs(actions), 0, 1)
+        speeds = np.sign(actions).tolist()
+        torques = (MOTORS_TORQUE * magnitude).tolist()
+        costs = (0.00035 * MOTORS_TORQUE) * magnitude
         active = np.flatnonzero(self._active)
         for slot in active.tolist():
             walker = self.walkers[slot]
-            self._obs[slot], reward[slot], term = walker.physics_step(actions[slot])
+            self._obs[slot], reward[slot], term = walker.step_prepared(
+                speeds[slot], torques[slot], costs[slot]
+            )
             if term:
                 terminated[slot] = True
                 fell[slot] = walker.fell

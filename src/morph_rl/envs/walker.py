@@ -198,8 +198,21 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
             return obs, reward, terminated
         action = np.asarray(action)
         magnitude = np.clip(np.abs(action), 0, 1)
-        speeds = np.sign(action).tolist()
-        torques = (stock.MOTORS_TORQUE * magnitude).tolist()
+        state, reward, terminated = self.step_prepared(
+            np.sign(action).tolist(),
+            (stock.MOTORS_TORQUE * magnitude).tolist(),
+            (0.00035 * stock.MOTORS_TORQUE) * magnitude,
+        )
+        return np.array(state, dtype=np.float32), reward, terminated
+
+    def step_prepared(self, speeds: list[float], torques: list[float], costs: np.ndarray):
+        """One step from an action already turned into motor commands: ``(state list, reward,
+        terminated)``.
+
+        ``speeds`` is ``sign(action)``, ``torques`` ``80 * clip(|action|, 0, 1)`` and ``costs``
+        ``0.028 * clip(|action|, 0, 1)`` in the action's dtype; the population env computes
+        them for all its slots in one numpy call each.
+        """
         joints = self.joints
         for k, speed_scale in enumerate(_SPEED_SCALES):
             joints[k].motorSpeed = speed_scale * speeds[k]
@@ -241,7 +254,7 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
             reward = shaping - self.prev_shaping
         self.prev_shaping = shaping
         # numpy scalars, one subtraction at a time: the stock code's float32 arithmetic
-        for cost in (0.00035 * stock.MOTORS_TORQUE) * magnitude:
+        for cost in costs:
             reward -= cost
 
         terminated = False
@@ -250,7 +263,7 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
             terminated = True
         if pos[0] > (stock.TERRAIN_LENGTH - stock.TERRAIN_GRASS) * stock.TERRAIN_STEP:
             terminated = True
-        return np.array(state, dtype=np.float32), reward, terminated
+        return state, reward, terminated
 
     @property
     def fell(self) -> bool:
