@@ -13,7 +13,7 @@ import abc
 import logging
 import os
 import pickle
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from dataclasses import fields
 from types import TracebackType
 
@@ -30,7 +30,7 @@ from morph_rl.evaluation.rollout import (
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Evaluator", "RolloutWorker", "assemble", "retry_chunk", "split_rows"]
+__all__ = ["Evaluator", "RolloutWorker", "assemble", "chunk_queue", "retry_chunk", "split_rows"]
 
 
 class Evaluator(abc.ABC):
@@ -241,3 +241,12 @@ def retry_chunk(
         max_retries,
     )
     pending.appendleft(chunk)
+
+
+def chunk_queue(
+    members: int, chunks: int
+) -> tuple[list[slice], deque[int], list[int], dict[int, EpisodeResults]]:
+    """A generation's bookkeeping: its contiguous chunks of members, the queue of chunks still
+    to run, each chunk's retry count and the results gathered so far."""
+    rows = split_rows(members, chunks)
+    return rows, deque(range(len(rows))), [0] * len(rows), {}

@@ -30,7 +30,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from morph_rl.evaluation.base import Evaluator, RolloutWorker, assemble, retry_chunk, split_rows
+from morph_rl.evaluation.base import (
+    Evaluator,
+    RolloutWorker,
+    assemble,
+    chunk_queue,
+    retry_chunk,
+)
 from morph_rl.evaluation.rollout import EpisodeResults, RewardShaping, RolloutConfig
 
 log = logging.getLogger(__name__)
@@ -221,10 +227,9 @@ class LocalEvaluator(Evaluator):
     ) -> EpisodeResults:
         self._generation += 1
         gen = self._generation
-        rows = split_rows(len(genomes), self._num_workers * self._chunks_per_worker)
-        pending: deque[int] = deque(range(len(rows)))
-        attempts = [0] * len(rows)
-        parts: dict[int, EpisodeResults] = {}
+        rows, pending, attempts, parts = chunk_queue(
+            len(genomes), self._num_workers * self._chunks_per_worker
+        )
         while len(parts) < len(rows):
             for i in range(self._num_workers):
                 w = self._workers[i]

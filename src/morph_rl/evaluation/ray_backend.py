@@ -16,13 +16,18 @@ import contextlib
 import logging
 import os
 import time
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from morph_rl.evaluation.base import Evaluator, RolloutWorker, assemble, retry_chunk, split_rows
+from morph_rl.evaluation.base import (
+    Evaluator,
+    RolloutWorker,
+    assemble,
+    chunk_queue,
+    retry_chunk,
+)
 from morph_rl.evaluation.rollout import EpisodeResults, RewardShaping, RolloutConfig
 
 log = logging.getLogger(__name__)
@@ -135,10 +140,9 @@ class RayEvaluator(Evaluator):
         ray = self._ray
         self._generation += 1
         gen = self._generation
-        rows = split_rows(len(genomes), self._num_workers * self._chunks_per_worker)
-        pending: deque[int] = deque(range(len(rows)))
-        attempts = [0] * len(rows)
-        parts: dict[int, EpisodeResults] = {}
+        rows, pending, attempts, parts = chunk_queue(
+            len(genomes), self._num_workers * self._chunks_per_worker
+        )
         blob = ray.put(self._config_blob)
         while len(parts) < len(rows):
             busy = {entry[0] for entry in self._inflight.values()}
