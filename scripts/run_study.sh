@@ -2,7 +2,8 @@
 # Run a study and then its report:  bash scripts/run_study.sh A|B [extra Hydra overrides]
 #   A: free evolution vs the original body, side by side (one core each), then 100-episode
 #      evaluations of each run's best genome and the report.
-#   B: the four augmentations x 2 seeds as one multirun, then the report.
+#   B: the four augmentations x 2 seeds as two multiruns side by side (one per seed, one core
+#      each), then the report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -26,7 +27,12 @@ case "$study" in
     ;;
   B)
     out=outputs/multirun/study_b/$stamp
-    "$PY" train.py -m experiment=study_b logger.progress_bar=false hydra.sweep.dir="$out" "$@"
+    mkdir -p "$out"
+    for seed in 0 1; do
+      "$PY" train.py -m experiment=study_b seed=$seed evaluator=serial logger.progress_bar=false \
+        hydra.sweep.dir="$out/seed$seed" "$@" > "$out/seed$seed.log" 2>&1 &
+    done
+    wait
     ;;
   *) echo "unknown study '$study' (A or B)" >&2; exit 2 ;;
 esac

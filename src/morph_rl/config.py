@@ -145,7 +145,8 @@ class TrainConfig:
     experiment_name: str = "default"
     tags: list[str] = field(default_factory=list)
     resume: str | None = None  # a run directory to continue
-    time_limit_minutes: float | None = None  # stop (and checkpoint) after this wall time
+    time_limit_minutes: float | None = None  # stop once the run's wall time (over resumes) passes it
+    max_env_steps: int | None = None  # stop after the generation that reaches this many env steps
     stop_when_solved: bool = False  # stop once the mean genome's eval raw return >= 300
     augmentation: AugmentationConfig = field(default_factory=AugmentationConfig)
     env: EnvConfig = field(default_factory=EnvConfig)
@@ -234,6 +235,10 @@ def validate(cfg: TrainConfig | DictConfig) -> Setup:
     _require(
         cfg.time_limit_minutes is None or cfg.time_limit_minutes > 0,
         f"time_limit_minutes={cfg.time_limit_minutes} must be > 0",
+    )
+    _require(
+        cfg.max_env_steps is None or cfg.max_env_steps > 0,
+        f"max_env_steps={cfg.max_env_steps} must be > 0 (or null for no step budget)",
     )
     # augmentation
     if cfg.augmentation.module:

@@ -61,6 +61,7 @@ def test_fixed_morphology_evolves_only_the_policy():
         (["+morphology.bounds.leg1_top_w=[9,9]"], "leg1_top_w: min=9 must be < max=9"),
         (["+morphology.bounds.leg1_top_w=[12,4]"], "leg1_top_w: min=12 must be < max=4"),
         (["eval.episodes=-1"], "eval.episodes=-1 must be >= 1"),
+        (["max_env_steps=0"], "max_env_steps=0 must be > 0"),
         (["evaluator.episodes_per_member=0"], "evaluator.episodes_per_member=0 must be >= 1"),
         (["env.terrain=moon"], "env.terrain='moon'"),
         (["es.name=sgd"], "es.name='sgd'"),

@@ -63,6 +63,30 @@ def test_a_failed_run_does_not_stop_the_sweep(tmp_path, tiny):
     assert len(read_rows(sweep / "1")) == 3
 
 
+def test_an_env_step_budget_stops_the_run_after_the_generation_that_reaches_it(tmp_path, tiny):
+    run_dir = tmp_path / "run"
+    # a generation of debug=tiny takes 8 members x at most 60 steps, so 500 steps take >= 2
+    run_train(*tiny, "generations=50", "max_env_steps=500", f"hydra.run.dir={run_dir}")
+    rows = [r for r in read_rows(run_dir) if "train/env_steps" in r and "es/generation" in r]
+    steps = [r["train/env_steps"] for r in rows]
+    assert steps[-1] >= 500 > steps[-2]
+    assert len(rows) < 50
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["stop_reason"] == "env_step_budget"
+
+
+def test_a_time_limit_counts_the_run_s_own_time_over_resumes(tmp_path, tiny):
+    run_dir = tmp_path / "run"
+    budget = ["generations=50", "time_limit_minutes=0.0001"]
+    run_train(*tiny, *budget, f"hydra.run.dir={run_dir}")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert (summary["stop_reason"], summary["generations_done"]) == ("time_limit", 1)
+    # resumed, the run is already past its budget: one more generation, not a fresh budget
+    run_train(*tiny, *budget, f"resume={run_dir}")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert (summary["stop_reason"], summary["generations_done"]) == ("time_limit", 2)
+
+
 def strip_time(rows):
     return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]
 

@@ -54,6 +54,7 @@ SUMMARY_FILE = "summary.json"
 RESUMABLE_OVERRIDES = (
     "generations",
     "time_limit_minutes",
+    "max_env_steps",
     "stop_when_solved",
     "evaluator",
     "logger",
@@ -292,7 +293,7 @@ class Trainer:
             ray_address=cfg.evaluator.ray_address,
         )
         bar = _progress_bar(cfg, self.state.generation)
-        session_start, status, reason = time.monotonic(), "running", None
+        status, reason = "running", None
         self._summary(status)
         try:
             while self.state.generation < cfg.generations:
@@ -312,8 +313,12 @@ class Trainer:
                     reason = "solved"
                     break
                 limit = cfg.time_limit_minutes
-                if limit and time.monotonic() - session_start > 60 * limit:
+                # the run's own training time, summed over resumes: a resumed run keeps its budget
+                if limit and self.state.wall_time > 60 * limit:
                     reason = "time_limit"
+                    break
+                if cfg.max_env_steps and self.state.env_steps >= cfg.max_env_steps:
+                    reason = "env_step_budget"
                     break
             if not self.state.history or reason:
                 # the last generation was not evaluated (early stop): evaluate it now
