@@ -145,7 +145,9 @@ class TrainConfig:
     experiment_name: str = "default"
     tags: list[str] = field(default_factory=list)
     resume: str | None = None  # a run directory to continue
-    time_limit_minutes: float | None = None  # stop once the run's wall time (over resumes) passes it
+    time_limit_minutes: float | None = (
+        None  # stop once the run's wall time (over resumes) passes it
+    )
     max_env_steps: int | None = None  # stop after the generation that reaches this many env steps
     stop_when_solved: bool = False  # stop once the mean genome's eval raw return >= 300
     augmentation: AugmentationConfig = field(default_factory=AugmentationConfig)

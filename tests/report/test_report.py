@@ -144,3 +144,67 @@ def test_all_runs_skipped_is_an_error(tmp_path, capsys):
     assert main([str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert "all were skipped" in err and "no config.yaml" in err
+
+
+def test_learning_speed_compares_runs_at_shared_env_steps(report, clean_sweep):
+    _, summary, markdown = report
+    rows = {key: _rows(run.path) for key, run in clean_sweep.runs.items()}
+    shortest = min(r[-1]["train/env_steps"] for r in rows.values())
+    marks = [f * shortest for f in (0.25, 0.5, 1.0)]
+    assert summary["milestones"]["env_steps"] == pytest.approx(marks)
+    by_path = {r["path"]: r for r in summary["runs"]}
+    for key, run in clean_sweep.runs.items():
+        evals = [
+            (r["train/env_steps"], r["eval/mean/raw_return_mean"])
+            for r in rows[key]
+            if "eval/mean/raw_return_mean" in r
+        ]
+        expected = [[v for s, v in evals if s <= m][-1] for m in marks]
+        got = by_path[str(run.path.resolve())]
+        assert got["eval_raw_at"] == pytest.approx(expected)
+        first_above_100 = next(s for s, v in evals if v > 100)
+        assert got["env_steps_to"]["100"] == first_above_100
+    # the symmetric runs never pass 300: reported as such, with the count of runs
+    section = markdown.split("## Learning speed")[1].split("##")[0]
+    sym_row = next(line for line in section.splitlines() if line.startswith("| symmetric |"))
+    assert sym_row.endswith("| not reached (0/2) |")
+
+
+def test_long_evaluations_are_reported_per_run_and_over_seeds(clean_sweep, tmp_path):
+    import shutil
+
+    sweep = tmp_path / "sweep"
+    shutil.copytree(clean_sweep.path, sweep)
+    scores = {"0": (310.0, 2.0, 0.01), "1": (290.0, 30.0, 0.1)}  # the two free runs
+    for job, (mean, std, falls) in scores.items():
+        (sweep / job / "evaluation").mkdir()
+        (sweep / job / "evaluation" / "evaluation.json").write_text(
+            json.dumps(
+                {
+                    "genome": "best_eval",
+                    "episodes": 100,
+                    "raw_return_mean": mean,
+                    "raw_return_std": std,
+                    "return_mean": mean,
+                    "fall_fraction": falls,
+                    "solved": mean >= 300,
+                }
+            )
+        )
+    (sweep / "2" / "evaluation").mkdir()
+    (sweep / "2" / "evaluation" / "evaluation.json").write_text("{not json")
+    out = tmp_path / "report"
+    assert main([str(sweep), "--out", str(out), "-q"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    free = summary["groups"]["free"]["long_eval"]
+    assert free["n_runs"] == 2 and free["solved"] == 1 and free["episodes"] == [100]
+    assert free["raw"]["mean"] == pytest.approx(300.0)
+    assert free["raw"]["std"] == pytest.approx(10.0)
+    assert summary["groups"]["symmetric"]["long_eval"]["n_runs"] == 0
+    markdown = (out / "summary.md").read_text()
+    section = markdown.split("## Long evaluation")[1].split("##")[0]
+    row = next(line for line in section.splitlines() if line.startswith("| free |"))
+    assert "300.0 ± 10.0" in row and "310.0 ± 2.0; 290.0 ± 30.0" in row and "1/2" in row
+    assert "| symmetric |" not in section
+    notes = next(r["notes"] for r in summary["runs"] if r["path"].endswith("/2"))
+    assert any("evaluation.json unreadable" in n for n in notes)

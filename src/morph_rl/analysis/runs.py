@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 METRICS_FILE = "metrics.jsonl"
 CONFIG_FILE = "config.yaml"
 SUMMARY_FILE = "summary.json"
+#: Written by ``python -m morph_rl.evaluate <run dir>`` (the long evaluation of one genome).
+EVALUATION_FILE = Path("evaluation") / "evaluation.json"
 #: Hydra's own copy of the (unresolved) config, used when ``config.yaml`` is missing.
 HYDRA_CONFIG_FILE = Path(".hydra") / "config.yaml"
 
@@ -130,6 +132,8 @@ class Run:
         config: the resolved config as plain dicts and lists.
         metrics: the metric rows, columnar (see :class:`Metrics`).
         summary: ``summary.json`` if present and readable, else ``None``.
+        evaluation: ``evaluation/evaluation.json`` (a long evaluation of one genome by
+            ``morph_rl.evaluate``) if present and readable, else ``None``.
         notes: what was tolerated while loading (dropped truncated line, ...).
     """
 
@@ -138,6 +142,7 @@ class Run:
     metrics: Metrics
     summary: dict[str, Any] | None = None
     notes: list[str] = field(default_factory=list)
+    evaluation: dict[str, Any] | None = None
 
     def cfg(self, dotted: str, default: Any = None) -> Any:
         """A config value by dotted key (``"augmentation.name"``), or ``default``."""
@@ -387,6 +392,19 @@ def read_summary(run_dir: str | Path) -> tuple[dict[str, Any] | None, list[str]]
     return summary, []
 
 
+def read_evaluation(run_dir: str | Path) -> tuple[dict[str, Any] | None, list[str]]:
+    """``evaluation/evaluation.json`` or ``None`` when missing; an unreadable one is noted."""
+    path = Path(run_dir) / EVALUATION_FILE
+    if not path.is_file():
+        return None, []
+    try:
+        evaluation = json.loads(path.read_text(encoding="utf-8"))
+        float(evaluation["raw_return_mean"])
+    except (OSError, ValueError, TypeError, KeyError) as err:
+        return None, [f"{EVALUATION_FILE} unreadable ({err!r}): ignored"]
+    return evaluation, []
+
+
 def load_run(run_dir: str | Path) -> Run:
     """Load one run directory.
 
@@ -397,12 +415,14 @@ def load_run(run_dir: str | Path) -> Run:
     config, config_notes = read_config(run_dir)
     rows, metric_notes = read_metrics(run_dir / METRICS_FILE)
     summary, summary_notes = read_summary(run_dir)
+    evaluation, evaluation_notes = read_evaluation(run_dir)
     return Run(
         path=run_dir,
         config=config,
         metrics=Metrics(rows),
         summary=summary,
-        notes=config_notes + metric_notes + summary_notes,
+        notes=config_notes + metric_notes + summary_notes + evaluation_notes,
+        evaluation=evaluation,
     )
 
 

@@ -7,7 +7,13 @@ Conventions, stated once and repeated in the report:
 * ``±`` is the standard deviation over the runs (seeds) of a group, ``ddof=0``;
 * a run is *solved* at the first evaluation whose raw return of the distribution mean genome
   (``eval/mean/raw_return_mean``) is strictly above the threshold (300); the generations and env
-  steps of that row are reported, and a group's value is the mean over its runs that got there.
+  steps of that row are reported, and a group's value is the mean over its runs that got there;
+* learning speed compares the runs on one env-step axis: the mean genome's evaluation raw return
+  at fractions of the shortest run's env steps (the last evaluation at or before each), and the
+  env steps to the first evaluation above 0, 100, 200 and 300;
+* a long evaluation is the ``evaluation/evaluation.json`` that ``python -m morph_rl.evaluate``
+  writes into a run (100 episodes by default), reported as mean ± std over episodes per run and
+  over runs per group, as Ha 2019 reports its scores.
 """
 
 from __future__ import annotations
@@ -34,6 +40,10 @@ from morph_rl.morphology import (
 )
 
 EVAL_BEST_RAW = "eval/best/raw_return_mean"
+#: Eval raw returns whose first crossing the learning-speed table reports (300: solved).
+RETURN_THRESHOLDS = (0.0, 100.0, 200.0, SOLVED_THRESHOLD)
+#: Fractions of the shortest run's env steps at which the learning curves are compared.
+BUDGET_FRACTIONS = (0.25, 0.5, 1.0)
 #: Derived body quantities of the table: key, label, stock value.
 BODY_STATS = (
     ("leg_area_pct", "leg area (% of stock)", 100.0),
@@ -62,6 +72,30 @@ def first_solved(run: Run, threshold: float = SOLVED_THRESHOLD) -> tuple[float, 
         return math.nan, math.nan
     i = hits[0]
     return float(run.metrics.get("generation")[i]), float(run.metrics.get("train/env_steps")[i])
+
+
+def eval_raw_at(run: Run, env_steps: float) -> float:
+    """The mean genome's eval raw return at the last evaluation at or before ``env_steps``."""
+    raw = run.metrics.get(EVAL_RAW)
+    steps = run.metrics.get("train/env_steps")
+    hits = np.flatnonzero(np.isfinite(raw) & (steps <= env_steps))
+    return float(raw[hits[-1]]) if hits.size else math.nan
+
+
+def long_evaluation(run: Run) -> dict[str, Any] | None:
+    """The run's ``morph_rl.evaluate`` result (raw and augmented return over its episodes)."""
+    ev = run.evaluation
+    if ev is None:
+        return None
+    return {
+        "genome": ev.get("genome"),
+        "episodes": ev.get("episodes"),
+        "raw_mean": float(ev["raw_return_mean"]),
+        "raw_std": float(ev.get("raw_return_std", math.nan)),
+        "augmented_mean": float(ev.get("return_mean", math.nan)),
+        "fall_fraction": float(ev.get("fall_fraction", math.nan)),
+        "solved": bool(ev.get("solved", False)),
+    }
 
 
 def speed_tenths(run: Run) -> tuple[float, float]:
@@ -125,6 +159,8 @@ def run_summary(run: Run, threshold: float = SOLVED_THRESHOLD) -> dict[str, Any]
         "original_body": run.original_body,
         "evolution_speed_first_tenth": first,
         "evolution_speed_last_tenth": last,
+        "env_steps_to": {f"{t:g}": first_solved(run, t)[1] for t in RETURN_THRESHOLDS},
+        "long_eval": long_evaluation(run),
         "notes": list(run.notes),
     }
 
@@ -138,6 +174,10 @@ def summarize(
     NaN is replaced, see :func:`to_jsonable`)."""
     groups = group_runs(runs)
     per_run = {str(run.path): run_summary(run, threshold) for run in runs}
+    shortest = min((run.env_steps for run in runs if math.isfinite(run.env_steps)), default=0.0)
+    milestones = [f * shortest for f in BUDGET_FRACTIONS]
+    for run in runs:
+        per_run[str(run.path)]["eval_raw_at"] = [eval_raw_at(run, m) for m in milestones]
     out_groups: dict[str, Any] = {}
     for group in groups:
         rows = [per_run[str(run.path)] for run in group.runs]
@@ -179,6 +219,14 @@ def summarize(
                 "first_tenth": _stats([r["evolution_speed_first_tenth"] for r in rows]),
                 "last_tenth": _stats([r["evolution_speed_last_tenth"] for r in rows]),
             },
+            "eval_raw_at": [
+                _stats([r["eval_raw_at"][i] for r in rows]) for i in range(len(milestones))
+            ],
+            "env_steps_to": {
+                key: _stats([r["env_steps_to"][key] for r in rows])
+                for key in rows[0]["env_steps_to"]
+            },
+            "long_eval": _group_long_eval([r["long_eval"] for r in rows if r["long_eval"]]),
         }
     lengths = {run.generations_done for run in runs}
     notes = []
@@ -193,6 +241,7 @@ def summarize(
     return {
         "solved_threshold": threshold,
         "std": "standard deviation over runs (seeds), ddof=0",
+        "milestones": {"fractions": list(BUDGET_FRACTIONS), "env_steps": milestones},
         "groups": out_groups,
         "runs": list(per_run.values()),
         "in_progress": [
@@ -208,6 +257,18 @@ def summarize(
         "failed": [str(run.path) for run in runs if run.status == "failed"],
         "skipped": [{"path": str(s.path), "reason": s.reason} for s in skipped],
         "notes": notes,
+    }
+
+
+def _group_long_eval(evals: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    return {
+        "n_runs": len(evals),
+        "genomes": sorted({str(e["genome"]) for e in evals}),
+        "episodes": sorted({int(e["episodes"]) for e in evals if e["episodes"] is not None}),
+        "raw": _stats([e["raw_mean"] for e in evals]),
+        "fall_fraction": _stats([e["fall_fraction"] for e in evals]),
+        "solved": sum(e["solved"] for e in evals),
+        "per_run": [f"{e['raw_mean']:.1f} ± {e['raw_std']:.1f}" for e in evals],
     }
 
 
@@ -263,6 +324,81 @@ def _format_solved(solved: Mapping[str, Any], key: str) -> str:
         else format_steps(stats["mean"]) + (f" ± {format_steps(stats['std'])}" if k > 1 else "")
     )
     return f"{value} ({k}/{n})"
+
+
+def _format_reached(stats: Mapping[str, Any]) -> str:
+    k, n = stats["n"], len(stats["values"])
+    if k == 0:
+        return f"not reached (0/{n})"
+    spread = f" ± {format_steps(stats['std'])}" if k > 1 else ""
+    return f"{format_steps(stats['mean'])}{spread} ({k}/{n})"
+
+
+def _learning_speed_lines(summary: Mapping[str, Any]) -> list[str]:
+    groups, marks = summary["groups"], summary["milestones"]
+    lines = ["## Learning speed", ""]
+    header = ["augmentation"]
+    header += [
+        f"eval raw at {format_steps(m)} steps ({100 * f:g} %)"
+        for f, m in zip(marks["fractions"], marks["env_steps"], strict=True)
+    ]
+    thresholds = list(next(iter(groups.values()))["env_steps_to"]) if groups else []
+    header += [f"env steps to eval raw > {t}" for t in thresholds]
+    rows = [
+        [label]
+        + [format_mean_std(stats) for stats in g["eval_raw_at"]]
+        + [_format_reached(g["env_steps_to"][t]) for t in thresholds]
+        for label, g in groups.items()
+    ]
+    lines += _table(header, rows)
+    lines += [
+        "",
+        "Eval raw: the distribution mean genome's raw return on the fixed evaluation seeds, at "
+        "the last evaluation at or before that many env steps (percentages of the shortest "
+        "run). Env steps to a return: mean over the runs that got there (k/n).",
+        "",
+    ]
+    return lines
+
+
+def _long_eval_lines(summary: Mapping[str, Any]) -> list[str]:
+    lines = ["## Long evaluation (`python -m morph_rl.evaluate`)", ""]
+    rows = []
+    for label, g in summary["groups"].items():
+        ev = g["long_eval"]
+        if not ev["n_runs"]:
+            continue
+        rows.append(
+            [
+                label,
+                ", ".join(ev["genomes"]),
+                ", ".join(str(e) for e in ev["episodes"]),
+                f"{ev['n_runs']}/{g['n_runs']}",
+                format_mean_std(ev["raw"]),
+                "; ".join(ev["per_run"]),
+                format_mean_std(ev["fall_fraction"], ".2f"),
+                f"{ev['solved']}/{ev['n_runs']}",
+            ]
+        )
+    if not rows:
+        return lines + [
+            "None: `python -m morph_rl.evaluate <run dir> --episodes 100` adds one.",
+            "",
+        ]
+    lines += _table(
+        [
+            "augmentation",
+            "genome",
+            "episodes",
+            "runs",
+            "raw return (± over runs)",
+            "per run (± over episodes)",
+            "falls",
+            "solved (mean >= 300)",
+        ],
+        rows,
+    )
+    return lines + [""]
 
 
 def _display_paths(summary: Mapping[str, Any]) -> dict[str, str]:
@@ -335,7 +471,10 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
         rows,
     )
 
-    lines += ["", "## Final bodies (distribution mean, last row)", ""]
+    lines += [""]
+    lines += _learning_speed_lines(summary)
+    lines += _long_eval_lines(summary)
+    lines += ["## Final bodies (distribution mean, last row)", ""]
     labels = list(groups)
     body_rows = []
     size_names = [
