@@ -1,40 +1,19 @@
 #!/usr/bin/env bash
-# Run a study and then its report:  bash scripts/run_study.sh A|B [extra Hydra overrides]
-#   A: free evolution vs the original body, side by side (one core each), then 100-episode
-#      evaluations of each run's best genome and the report.
-#   B: the four augmentations x 2 seeds as two multiruns side by side (one per seed, one core
-#      each), then the report.
+# Run a study, then the 100-episode evaluations and the report:
+#   bash scripts/run_study.sh A|B [--jobs N] [--out DIR] [extra Hydra overrides]
+#   A: conf/experiment/study_a.yaml, free evolution of the legs next to the original body
+#   B: conf/experiment/study_b.yaml, the four augmentations x 2 seeds
+# Runs go to outputs/studies/study_a|b/ by default, side by side (one core each). Re-running the
+# same command continues an interrupted study; a budget override (max_env_steps=...) extends it.
+# See `python -m morph_rl.study --help`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
-export SDL_VIDEODRIVER=dummy
-study=${1:?usage: run_study.sh A|B [overrides]}
+study=${1:?usage: run_study.sh A|B [options and overrides]}
 shift
-stamp=$(date +%Y-%m-%d_%H-%M-%S)
 case "$study" in
-  A)
-    out=outputs/study_a/$stamp
-    mkdir -p "$out"
-    for morphology in legs fixed; do
-      "$PY" train.py experiment=study_a morphology=$morphology evaluator.num_workers=1 \
-        logger.progress_bar=false hydra.run.dir="$out/$morphology" "$@" \
-        > "$out/$morphology.log" 2>&1 &
-    done
-    wait
-    for morphology in legs fixed; do
-      "$PY" -m morph_rl.evaluate "$out/$morphology" --episodes 100 --genome best_eval
-    done
-    ;;
-  B)
-    out=outputs/multirun/study_b/$stamp
-    mkdir -p "$out"
-    for seed in 0 1; do
-      "$PY" train.py -m experiment=study_b seed=$seed evaluator=serial logger.progress_bar=false \
-        hydra.sweep.dir="$out/seed$seed" "$@" > "$out/seed$seed.log" 2>&1 &
-    done
-    wait
-    ;;
+  A) experiment=study_a ;;
+  B) experiment=study_b ;;
   *) echo "unknown study '$study' (A or B)" >&2; exit 2 ;;
 esac
-"$PY" -m morph_rl.report "$out" --out "$out/report"
-echo "study $study: runs and report in $out"
+exec "$PY" -m morph_rl.study "$experiment" "$@"

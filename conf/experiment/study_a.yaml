@@ -1,11 +1,12 @@
 # @package _global_
 # Study A, learning to walk: free evolution of the 8 leg sizes next to the original body
 # (morphology=fixed), same seed and budget:
-#   bash scripts/run_study.sh A          (both runs side by side, one core each, then the report)
-#   python train.py -m experiment=study_a   (the same runs one after the other)
+#   bash scripts/run_study.sh A     (= python -m morph_rl.study study_a: both runs side by side,
+#                                     one core each, then 100-episode evaluations and the report)
+#   python train.py -m experiment=study_a   (the same runs one after the other, no report)
 experiment_name: study_a
 generations: 100000
-time_limit_minutes: 120      # the budget of each run
+max_env_steps: 50000000      # the budget of each run (about 2.5-3 h on one core of this machine)
 stop_when_solved: true       # stop once the mean genome's 16-episode eval raw return >= 300
 tags: [study_a]
 es:

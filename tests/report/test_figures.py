@@ -89,3 +89,9 @@ def test_groups_split_by_varying_context(clean_sweep):
     runs[0].config["env"]["terrain"] = "hardcore"
     labels = [g.label for g in group_runs(runs)]
     assert labels == ["free (hardcore)", "free (bipedal)", "symmetric (bipedal)"]
+
+
+def test_smooth_keeps_the_length_of_a_series_shorter_than_its_window():
+    assert smooth(np.array([1.0, 3.0]), 3).tolist() == [1.0, 3.0]
+    assert smooth(np.array([1.0, 2.0, 6.0]), 7).tolist() == [1.5, 3.0, 4.0]
+    assert smooth(np.array([]), 3).size == 0

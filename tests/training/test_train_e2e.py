@@ -81,10 +81,15 @@ def test_a_time_limit_counts_the_run_s_own_time_over_resumes(tmp_path, tiny):
     run_train(*tiny, *budget, f"hydra.run.dir={run_dir}")
     summary = json.loads((run_dir / "summary.json").read_text())
     assert (summary["stop_reason"], summary["generations_done"]) == ("time_limit", 1)
-    # resumed, the run is already past its budget: one more generation, not a fresh budget
+    rows = read_rows(run_dir)
+    # resumed, the run is already past its budget: nothing runs (re-running a study is a no-op)
     run_train(*tiny, *budget, f"resume={run_dir}")
+    assert read_rows(run_dir) == rows
+    assert json.loads((run_dir / "summary.json").read_text()) == summary
+    # a larger budget continues it
+    run_train(*tiny, "generations=3", "time_limit_minutes=null", f"resume={run_dir}")
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert (summary["stop_reason"], summary["generations_done"]) == ("time_limit", 2)
+    assert (summary["stop_reason"], summary["generations_done"]) == ("done", 3)
 
 
 def strip_time(rows):

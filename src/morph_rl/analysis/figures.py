@@ -445,7 +445,9 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
     """Centred moving average over ``window`` points (odd), ignoring NaN; NaN where none."""
     values = np.asarray(values, float)
     window = max(1, int(window)) | 1
-    if window == 1 or values.size == 0:
+    # no wider than the series (np.convolve's "same" would return the kernel's length)
+    window = min(window, values.size - (values.size % 2 == 0))
+    if window <= 1 or values.size == 0:
         return values.copy()
     finite = np.isfinite(values)
     kernel = np.ones(window)

@@ -281,10 +281,30 @@ class Trainer:
         loggers.log_media(self.state.generation, image=image, video=video)
 
     # -- the run --------------------------------------------------------------------------------
+    def stop_reason(self) -> str | None:
+        """Why the run should stop now (``None``: go on): one of its budgets is spent."""
+        cfg, state = self.cfg, self.state
+        if cfg.stop_when_solved and state.history and state.history[-1] >= 300:
+            return "solved"
+        # the run's own training time, summed over resumes: a resumed run keeps its budget
+        if cfg.time_limit_minutes and state.wall_time > 60 * cfg.time_limit_minutes:
+            return "time_limit"
+        if cfg.max_env_steps and state.env_steps >= cfg.max_env_steps:
+            return "env_step_budget"
+        return None
+
     def run(self, resumed: bool) -> float:
         cfg = self.cfg
         if resumed and checkpoint_path(self.run_dir).exists():
             self.restore()
+            if self.state.generation >= cfg.generations or self.stop_reason():
+                # resuming a run that has already ended (re-running a study) changes nothing
+                log.info(
+                    "%s has already ended (%s); nothing to do",
+                    self.run_dir,
+                    self.stop_reason() or "generations",
+                )
+                return self.score()
         loggers = _make_loggers(cfg, self.run_dir, self.state, self.sweep)
         evaluator = make_evaluator(
             cfg.evaluator.backend,
@@ -309,16 +329,8 @@ class Trainer:
                         best=f"{metrics.get('es/best_ever_fitness', float('nan')):.1f}",
                         eval=f"{self.state.history[-1]:.1f}" if self.state.history else "-",
                     )
-                if cfg.stop_when_solved and self.state.history and self.state.history[-1] >= 300:
-                    reason = "solved"
-                    break
-                limit = cfg.time_limit_minutes
-                # the run's own training time, summed over resumes: a resumed run keeps its budget
-                if limit and self.state.wall_time > 60 * limit:
-                    reason = "time_limit"
-                    break
-                if cfg.max_env_steps and self.state.env_steps >= cfg.max_env_steps:
-                    reason = "env_step_budget"
+                reason = self.stop_reason()
+                if reason:
                     break
             if not self.state.history or reason:
                 # the last generation was not evaluated (early stop): evaluate it now

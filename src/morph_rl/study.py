@@ -1,0 +1,240 @@
+"""Run a study: every run of an experiment's sweep, side by side, then long evaluations and the report.
+
+Usage::
+
+    python -m morph_rl.study study_b [--out DIR] [--jobs N] [--episodes 100] [overrides ...]
+
+The study's runs are the grid of the experiment's ``hydra.sweeper.params`` (``conf/experiment/
+<name>.yaml``); an override ``key=a,b`` on this command line replaces or adds an axis, any other
+override applies to every run. Each run is an ordinary ``train.py`` run in
+``<out>/<key-value_...>`` (default ``out``: ``outputs/studies/<experiment>``), ``--jobs`` at a
+time (default: all local cores), each on one core (``evaluator=serial``) because independent
+runs scale better than one run's workers.
+
+Re-running the same command continues the study: a run with a checkpoint is resumed (one that
+has already spent its budget does nothing), so a study killed at any point loses no finished
+generation. A budget override (``max_env_steps=...``, ``time_limit_minutes=...``) extends every
+run. Then each finished run's best genome is scored over ``--episodes`` episodes with
+``python -m morph_rl.evaluate`` (skipped when its evaluation is newer than the run's checkpoint),
+and ``python -m morph_rl.report`` writes ``<out>/report``. A failed run is reported and the
+others go on; the exit code is then 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import logging
+import os
+import re
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from morph_rl.analysis.runs import EVALUATION_FILE
+from morph_rl.checkpoint import checkpoint_path
+from morph_rl.config import register_configs, validate
+from morph_rl.evaluation.backends import local_cores
+
+log = logging.getLogger(__name__)
+
+REPO = Path(__file__).resolve().parents[2]
+CONF = REPO / "conf"
+TRAIN = REPO / "train.py"
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One run of a study: its grid point and its directory."""
+
+    grid: tuple[tuple[str, str], ...]
+    run_dir: Path
+
+    @property
+    def name(self) -> str:
+        return self.run_dir.name
+
+    @property
+    def overrides(self) -> list[str]:
+        return [f"{key}={value}" for key, value in self.grid]
+
+
+def split_sweep(value: str) -> list[str]:
+    """``"free,small"`` -> ``["free", "small"]``; commas inside brackets are not separators."""
+    parts, depth, current = [], 0, ""
+    for char in value:
+        depth += char in "[({"
+        depth -= char in "])}"
+        if char == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += char
+    return [*parts, current]
+
+
+def study_grid(experiment: str, overrides: Sequence[str]) -> tuple[list[dict[str, str]], list[str]]:
+    """The grid points of ``experiment`` with ``overrides`` applied, and the plain overrides.
+
+    Raises:
+        ValueError: the experiment does not compose, has no sweep, or a run's config is invalid.
+    """
+    grid: dict[str, list[str]] = {}
+    plain: list[str] = []
+    register_configs()
+    try:
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            cfg = compose("config", [f"experiment={experiment}"], return_hydra_config=True)
+    except Exception as err:
+        raise ValueError(f"experiment={experiment!r} does not compose: {err}") from err
+    for key, value in (cfg.hydra.sweeper.params or {}).items():
+        grid[str(key)] = split_sweep(str(value))
+    for override in overrides:
+        if "=" not in override:
+            raise ValueError(f"override {override!r} is not key=value")
+        key, value = override.split("=", 1)
+        values = split_sweep(value)
+        if key in grid or len(values) > 1:
+            grid[key] = values
+        else:
+            plain.append(override)
+    if not grid:
+        raise ValueError(f"experiment={experiment!r} has no hydra.sweeper.params: nothing to run")
+    points = [dict(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())]
+    # every run's config is checked before any run starts
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        for point in points:
+            run_overrides = [f"experiment={experiment}", *_overrides(point), *plain]
+            try:
+                validate(compose("config", run_overrides))
+            except Exception as err:
+                raise ValueError(f"run {_overrides(point)} is invalid: {err}") from err
+    return points, plain
+
+
+def _overrides(point: dict[str, str]) -> list[str]:
+    return [f"{key}={value}" for key, value in point.items()]
+
+
+def run_name(point: dict[str, str]) -> str:
+    """``{"augmentation": "free", "seed": "0"}`` -> ``augmentation-free_seed-0`` (a directory
+    name that Hydra's override grammar takes unquoted)."""
+    parts = [f"{key.rsplit('.', 1)[-1]}-{value}" for key, value in point.items()]
+    return re.sub(r"[^A-Za-z0-9._-]", "-", "_".join(parts))
+
+
+def plan_runs(out: Path, points: Sequence[dict[str, str]]) -> list[StudyRun]:
+    """A directory per grid point, named by :func:`run_name`."""
+    runs = [StudyRun(tuple(point.items()), out / run_name(point)) for point in points]
+    if len({run.run_dir for run in runs}) < len(runs):
+        raise ValueError(f"grid points share a directory name: {[r.name for r in runs]}")
+    return runs
+
+
+def train_command(run: StudyRun, experiment: str, plain: Sequence[str]) -> list[str]:
+    """``train.py`` for ``run``: a fresh run, or ``resume=`` of its checkpoint."""
+    command = [sys.executable, str(TRAIN), f"experiment={experiment}", *run.overrides]
+    command += ["evaluator=serial", "logger.progress_bar=false", *plain]
+    command.append(f"hydra.run.dir={run.run_dir}")
+    if checkpoint_path(run.run_dir).exists():
+        command.append(f"resume={run.run_dir}")
+    return command
+
+
+def run_all(
+    runs: Sequence[StudyRun], experiment: str, plain: Sequence[str], jobs: int
+) -> dict[str, int]:
+    """Train every run, ``jobs`` at a time; returns each run's exit code."""
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", WANDB_SILENT="true")
+    env.setdefault("WANDB_MODE", "offline")
+    queue, running, codes = list(runs), {}, {}
+    while queue or running:
+        while queue and len(running) < jobs:
+            run = queue.pop(0)
+            run.run_dir.parent.mkdir(parents=True, exist_ok=True)
+            log_file = open(run.run_dir.parent / f"{run.name}.log", "a")  # noqa: SIM115
+            command = train_command(run, experiment, plain)
+            log.info("start %s%s", run.name, " (resumed)" if "resume=" in command[-1] else "")
+            running[run] = (
+                subprocess.Popen(command, stdout=log_file, stderr=log_file, env=env),
+                log_file,
+            )
+        time.sleep(1.0)
+        for run, (process, log_file) in list(running.items()):
+            if process.poll() is not None:
+                log_file.close()
+                codes[run.name] = process.returncode
+                del running[run]
+                if process.returncode:
+                    log.error(
+                        "%s failed (exit %d): see %s.log", run.name, process.returncode, run.run_dir
+                    )
+                else:
+                    log.info("done %s", run.name)
+    return codes
+
+
+def needs_evaluation(run: StudyRun) -> bool:
+    """Finished, and its long evaluation is missing or older than its last checkpoint."""
+    try:
+        summary = json.loads((run.run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    if summary.get("status") != "finished":
+        return False
+    evaluation = run.run_dir / EVALUATION_FILE
+    checkpoint = checkpoint_path(run.run_dir)
+    return not evaluation.exists() or evaluation.stat().st_mtime < checkpoint.stat().st_mtime
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m morph_rl.study", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument("experiment", help="a conf/experiment/ name with a sweep (study_a, ...)")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides; key=a,b is a grid axis")
+    parser.add_argument("--out", type=Path, default=None, help="default: outputs/studies/<name>")
+    parser.add_argument("--jobs", type=int, default=local_cores(), help="runs at a time")
+    parser.add_argument("--episodes", type=int, default=100, help="long evaluation episodes")
+    parser.add_argument("--no-report", action="store_true", help="train only")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="[%(asctime)s] %(message)s")
+    if args.jobs < 1 or args.episodes < 1:
+        parser.error(f"--jobs={args.jobs} and --episodes={args.episodes} must be >= 1")
+    try:
+        points, plain = study_grid(args.experiment, args.overrides)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    out = (args.out or REPO / "outputs" / "studies" / args.experiment).resolve()
+    try:
+        runs = plan_runs(out, points)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    log.info("study %s: %d runs in %s, %d at a time", args.experiment, len(runs), out, args.jobs)
+    codes = run_all(runs, args.experiment, plain, args.jobs)
+    if args.no_report:
+        return int(any(codes.values()))
+    from morph_rl.evaluate import evaluate_run
+    from morph_rl.report import main as report_main
+
+    for run in runs:
+        if needs_evaluation(run):
+            log.info("evaluating %s over %d episodes", run.name, args.episodes)
+            evaluate_run(run.run_dir, "best_eval", args.episodes, num_workers=args.jobs)
+    report_code = report_main([str(out), "--out", str(out / "report"), "-q"])
+    failed = [name for name, code in codes.items() if code]
+    if failed:
+        print(f"failed runs: {', '.join(failed)} (logs beside them)", file=sys.stderr)
+    return int(bool(failed) or bool(report_code))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

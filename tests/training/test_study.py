@@ -1,0 +1,79 @@
+"""The study runner: its grid, its run directories, and a whole tiny study run twice."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from morph_rl.study import main, plan_runs, run_name, split_sweep, study_grid
+
+
+def test_the_grid_is_the_experiment_s_sweep_with_command_line_axes():
+    points, plain = study_grid("study_b", [])
+    assert len(points) == 8 and plain == []
+    assert points[0] == {"augmentation": "free", "seed": "0"}
+    assert points[1] == {"augmentation": "free", "seed": "1"}
+    points, plain = study_grid("study_b", ["seed=0", "augmentation=free,small", "debug=tiny"])
+    assert points == [{"augmentation": "free", "seed": "0"}, {"augmentation": "small", "seed": "0"}]
+    assert plain == ["debug=tiny"]
+    points, _ = study_grid("study_a", ["es.population_size=8,16"])
+    assert [p["morphology"] for p in points] == ["legs", "legs", "fixed", "fixed"]
+    assert [p["es.population_size"] for p in points] == ["8", "16", "8", "16"]
+
+
+def test_sweep_values_split_outside_brackets_only():
+    assert split_sweep("free,small") == ["free", "small"]
+    assert split_sweep("[1,2],[3,4]") == ["[1,2]", "[3,4]"]
+    assert split_sweep("0") == ["0"]
+
+
+def test_run_directories_are_named_by_their_grid_point(tmp_path):
+    assert run_name({"augmentation": "free", "seed": "0"}) == "augmentation-free_seed-0"
+    assert run_name({"es.population_size": "8"}) == "population_size-8"
+    assert run_name({"x": "[1,2]"}) == "x--1-2-"
+    with pytest.raises(ValueError, match="share a directory name"):
+        plan_runs(tmp_path, [{"a.x": "1"}, {"b.x": "1"}])
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["nosuch"], "experiment='nosuch' does not compose"),
+        (["smoke"], "has no hydra.sweeper.params"),
+        (["study_b", "augmentation=free,wide"], "Could not find 'augmentation/wide'"),
+        (["study_b", "max_env_steps=0"], "max_env_steps=0 must be > 0"),
+    ],
+)
+def test_bad_studies_fail_before_any_run(args, match, tmp_path, capsys):
+    assert main([*args, "--out", str(tmp_path / "out")]) == 2
+    assert match in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_tiny_study_trains_evaluates_reports_and_continues_without_redoing(tmp_path):
+    out = tmp_path / "study"
+    args = ["study_b", "seed=0", "augmentation=free,small", "debug=tiny", "logger=csv"]
+    args += ["max_env_steps=null", "--out", str(out), "--episodes", "3", "--jobs", "2"]
+    assert main(args) == 0
+    names = ["augmentation-free_seed-0", "augmentation-small_seed-0"]
+    for name in names:
+        summary = json.loads((out / name / "summary.json").read_text())
+        assert summary["status"] == "finished" and summary["generations_done"] == 3
+        evaluation = json.loads((out / name / "evaluation" / "evaluation.json").read_text())
+        assert evaluation["episodes"] == 3 and evaluation["augmentation"] == name.split("-")[1][:-5]
+    report = json.loads((out / "report" / "summary.json").read_text())
+    assert set(report["groups"]) == {"free", "small"}
+    assert report["groups"]["small"]["long_eval"]["n_runs"] == 1
+    before = {
+        name: (
+            (out / name / "metrics.jsonl").read_text(),
+            (out / name / "evaluation" / "evaluation.json").stat().st_mtime_ns,
+        )
+        for name in names
+    }
+    # the same command again: every run has spent its budget, nothing is redone
+    assert main(args) == 0
+    for name in names:
+        assert (out / name / "metrics.jsonl").read_text() == before[name][0]
+        assert (out / name / "evaluation" / "evaluation.json").stat().st_mtime_ns == before[name][1]
