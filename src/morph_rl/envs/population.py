@@ -20,11 +20,13 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from morph_rl.envs import MAX_EPISODE_STEPS
+from morph_rl.envs.lidar import NUM_RAYS, BatchLidar
 from morph_rl.envs.walker import EvolvableBipedalWalker
 from morph_rl.morphology import LEGS, MorphologySpec
 
 OBS_DIM = 24
 ACTION_DIM = 4
+_STATE_DIM = OBS_DIM - NUM_RAYS  # the observation before the lidar fractions
 
 
 class PopulationWalkerEnv(EnvBase):
@@ -74,6 +76,9 @@ class PopulationWalkerEnv(EnvBase):
             )
             for _ in range(num_slots)
         ]
+        # all slots' lidar in one numpy computation (bit for bit Box2D's); a rendered walker
+        # casts its own rays, which render() draws
+        self._lidar = BatchLidar(num_slots) if render_mode is None else None
         self._obs = np.zeros((num_slots, OBS_DIM), dtype=np.float32)
         self._steps = np.zeros(num_slots, dtype=np.int64)
         self._active = np.zeros(num_slots, dtype=bool)
@@ -138,6 +143,8 @@ class PopulationWalkerEnv(EnvBase):
             body = self._pending_bodies.pop(slot, None)
             options = None if body is None else {"body": body}
             self._obs[slot], _ = self.walkers[slot].reset(seed=seed, options=options)
+            if self._lidar is not None:
+                self._lidar.set_terrain(slot, self.walkers[slot].terrain_edges())
             self._steps[slot] = 0
             self._active[slot] = True
         done = torch.from_numpy(~self._active).reshape(n, 1)
@@ -168,14 +175,27 @@ class PopulationWalkerEnv(EnvBase):
         torques = (MOTORS_TORQUE * magnitude).tolist()
         costs = (0.00035 * MOTORS_TORQUE) * magnitude
         active = np.flatnonzero(self._active)
+        own_lidar = (
+            np.ones(n, dtype=bool) if self._lidar is None else ~self._lidar.covered
+        ).tolist()
+        batched, positions = [], []
         for slot in active.tolist():
             walker = self.walkers[slot]
-            self._obs[slot], reward[slot], term = walker.step_prepared(
-                speeds[slot], torques[slot], costs[slot]
+            state, reward[slot], term = walker.step_prepared(
+                speeds[slot], torques[slot], costs[slot], lidar=own_lidar[slot]
             )
+            if own_lidar[slot]:
+                self._obs[slot] = state
+            else:
+                self._obs[slot, :_STATE_DIM] = state
+                batched.append(slot)
+                positions.append(tuple(walker.hull.position))
             if term:
                 terminated[slot] = True
                 fell[slot] = walker.fell
+        if batched:
+            slots = np.array(batched)
+            self._obs[slots, _STATE_DIM:] = self._lidar.fractions(slots, np.array(positions))
         self._steps[active] += 1
         truncated[active] = (self._steps[active] >= self.max_episode_steps) & ~terminated[active]
         done = terminated | truncated

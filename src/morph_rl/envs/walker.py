@@ -205,13 +205,17 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
         )
         return np.array(state, dtype=np.float32), reward, terminated
 
-    def step_prepared(self, speeds: list[float], torques: list[float], costs: np.ndarray):
+    def step_prepared(
+        self, speeds: list[float], torques: list[float], costs: np.ndarray, lidar: bool = True
+    ):
         """One step from an action already turned into motor commands: ``(state list, reward,
         terminated)``.
 
         ``speeds`` is ``sign(action)``, ``torques`` ``80 * clip(|action|, 0, 1)`` and ``costs``
         ``0.028 * clip(|action|, 0, 1)`` in the action's dtype; the population env computes
-        them for all its slots in one numpy call each.
+        them for all its slots in one numpy call each. With ``lidar=False`` the rays are not
+        cast and the state stops before the 10 lidar fractions (the population env computes
+        them for all its slots at once, see :mod:`morph_rl.envs.lidar`).
         """
         joints = self.joints
         for k, speed_scale in enumerate(_SPEED_SCALES):
@@ -222,11 +226,12 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
 
         pos = self.hull.position
         vel = self.hull.linearVelocity
-        for lidar, (dx, dy) in zip(self.lidar, _LIDAR_OFFSETS, strict=True):
-            lidar.fraction = 1.0
-            lidar.p1 = pos
-            lidar.p2 = (pos[0] + dx, pos[1] - dy)
-            self.world.RayCast(lidar, lidar.p1, lidar.p2)
+        if lidar:
+            for ray, (dx, dy) in zip(self.lidar, _LIDAR_OFFSETS, strict=True):
+                ray.fraction = 1.0
+                ray.p1 = pos
+                ray.p2 = (pos[0] + dx, pos[1] - dy)
+                self.world.RayCast(ray, ray.p1, ray.p2)
 
         state = [
             self.hull.angle,
@@ -244,7 +249,8 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
             joints[3].speed / stock.SPEED_KNEE,
             1.0 if self.legs[3].ground_contact else 0.0,
         ]
-        state += [lidar.fraction for lidar in self.lidar]
+        if lidar:
+            state += [ray.fraction for ray in self.lidar]
 
         self.scroll = pos.x - stock.VIEWPORT_W / SCALE / 5
         shaping = 130 * pos[0] / SCALE
@@ -264,6 +270,26 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
         if pos[0] > (stock.TERRAIN_LENGTH - stock.TERRAIN_GRASS) * stock.TERRAIN_STEP:
             terminated = True
         return state, reward, terminated
+
+    def terrain_edges(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(v1, v2)``, the ``(E, 2)`` float32 end points of the terrain edges the lidar can
+        hit, or ``None`` when it can hit other fixtures too (the hardcore obstacles)."""
+        v1, v2 = [], []
+        for body in self.terrain:
+            for fixture in body.fixtures:
+                if (fixture.filterData.categoryBits & 1) == 0:
+                    continue
+                shape = fixture.shape
+                if not isinstance(shape, Box2D.b2EdgeShape) or tuple(body.position) != (0, 0):
+                    return None
+                if body.angle != 0:
+                    return None
+                a, b = shape.vertices
+                v1.append(a)
+                v2.append(b)
+        if not v1:
+            return None
+        return np.array(v1, dtype=np.float32), np.array(v2, dtype=np.float32)
 
     @property
     def fell(self) -> bool:
