@@ -51,6 +51,21 @@ def test_fractions_equal_box2d_ray_casts_anywhere_over_the_terrain():
     assert hits > 2000  # most rays hit the ground, some miss
 
 
+def test_terrain_edges_are_the_box2d_edge_fixtures():
+    walker = EvolvableBipedalWalker()
+    walker.reset(seed=2)
+    fixtures = sorted(
+        tuple(map(tuple, f.shape.vertices))
+        for body in walker.terrain
+        for f in body.fixtures
+        if f.filterData.categoryBits & 1
+    )
+    assert all(type(f.shape).__name__ == "b2EdgeShape" for b in walker.terrain for f in b.fixtures)
+    assert all(tuple(b.position) == (0, 0) and b.angle == 0 for b in walker.terrain)
+    v1, v2 = walker.terrain_edges()
+    assert sorted(zip(map(tuple, v1.tolist()), map(tuple, v2.tolist()), strict=True)) == fixtures
+
+
 def test_hardcore_terrain_is_left_to_box2d():
     walker = EvolvableBipedalWalker(hardcore=True)
     walker.reset(seed=1)

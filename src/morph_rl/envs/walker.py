@@ -273,23 +273,16 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
 
     def terrain_edges(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(v1, v2)``, the ``(E, 2)`` float32 end points of the terrain edges the lidar can
-        hit, or ``None`` when it can hit other fixtures too (the hardcore obstacles)."""
-        v1, v2 = [], []
-        for body in self.terrain:
-            for fixture in body.fixtures:
-                if (fixture.filterData.categoryBits & 1) == 0:
-                    continue
-                shape = fixture.shape
-                if not isinstance(shape, Box2D.b2EdgeShape) or tuple(body.position) != (0, 0):
-                    return None
-                if body.angle != 0:
-                    return None
-                a, b = shape.vertices
-                v1.append(a)
-                v2.append(b)
-        if not v1:
+        hit, left to right, or ``None`` on the hardcore terrain, whose obstacles (polygons) the
+        lidar hits too.
+
+        On the normal terrain the stock code makes one edge fixture per pair of consecutive
+        terrain points and nothing else the lidar can hit; Box2D stores the points as float32.
+        """
+        if self.hardcore:
             return None
-        return np.array(v1, dtype=np.float32), np.array(v2, dtype=np.float32)
+        points = np.stack([self.terrain_x, self.terrain_y], axis=1).astype(np.float32)
+        return points[:-1], points[1:]
 
     @property
     def fell(self) -> bool:
