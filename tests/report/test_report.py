@@ -90,8 +90,15 @@ def test_generations_and_steps_to_solved(report, clean_sweep):
     free = summary["groups"]["free"]["solved"]
     assert free["n_reached"] == 2 and free["generations"]["mean"] == pytest.approx(22.5)
     assert "22.5 ± 2.5 (2/2)" in markdown
+    walls = [
+        next(r for r in _rows(run.path) if r["generation"] == run.solved_at)["time/wall"] / 60
+        for run in clean_sweep.runs.values()
+        if run.solved_at is not None
+    ]
+    assert free["wall_minutes"]["mean"] == pytest.approx(np.mean(walls))
+    assert f"{np.mean(walls):.0f} ± {np.std(walls):.0f} min (2/2)" in markdown
     sym_row = next(line for line in markdown.splitlines() if line.startswith("| symmetric |"))
-    assert sym_row.count("not reached") == 2
+    assert sym_row.count("not reached") == 3
 
 
 def test_final_body_sizes_and_stats(report, clean_sweep):

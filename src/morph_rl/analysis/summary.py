@@ -66,12 +66,24 @@ def _stats(values: Sequence[float]) -> dict[str, Any]:
 def first_solved(run: Run, threshold: float = SOLVED_THRESHOLD) -> tuple[float, float]:
     """``(generation, env_steps)`` of the first evaluation with raw return above ``threshold``,
     or ``(nan, nan)``."""
+    generation, steps, _ = first_above(run, threshold)
+    return generation, steps
+
+
+def first_above(run: Run, threshold: float) -> tuple[float, float, float]:
+    """``(generation, env_steps, wall seconds)`` of the first evaluation with raw return above
+    ``threshold``, or NaNs. Wall seconds are the run's training time (``time/wall``)."""
     raw = run.metrics.get(EVAL_RAW)
     hits = np.flatnonzero(np.isfinite(raw) & (raw > threshold))
     if hits.size == 0:
-        return math.nan, math.nan
+        return math.nan, math.nan, math.nan
     i = hits[0]
-    return float(run.metrics.get("generation")[i]), float(run.metrics.get("train/env_steps")[i])
+    wall = run.metrics.get("time/wall")
+    return (
+        float(run.metrics.get("generation")[i]),
+        float(run.metrics.get("train/env_steps")[i]),
+        float(wall[i]) if len(wall) else math.nan,
+    )
 
 
 def eval_raw_at(run: Run, env_steps: float) -> float:
@@ -135,7 +147,7 @@ def run_summary(run: Run, threshold: float = SOLVED_THRESHOLD) -> dict[str, Any]
     idx, raw = run.metrics.last_finite(EVAL_RAW)
     gens = run.metrics.get("generation")
     _, best = run.metrics.last_finite(EVAL_BEST_RAW)
-    solved_gen, solved_steps = first_solved(run, threshold)
+    solved_gen, solved_steps, solved_wall = first_above(run, threshold)
     first, last = speed_tenths(run)
     return {
         "path": str(run.path),
@@ -155,6 +167,7 @@ def run_summary(run: Run, threshold: float = SOLVED_THRESHOLD) -> dict[str, Any]
         "final_eval_best_raw": best,
         "solved_generation": solved_gen,
         "solved_env_steps": solved_steps,
+        "solved_wall_seconds": solved_wall,
         "body": final_body(run),
         "original_body": run.original_body,
         "evolution_speed_first_tenth": first,
@@ -213,6 +226,7 @@ def summarize(
                 "n_runs": len(rows),
                 "generations": _stats(solved),
                 "env_steps": _stats([r["solved_env_steps"] for r in rows]),
+                "wall_minutes": _stats([r["solved_wall_seconds"] / 60 for r in rows]),
             },
             "body": body,
             "evolution_speed": {
@@ -318,11 +332,12 @@ def _format_solved(solved: Mapping[str, Any], key: str) -> str:
     if k == 0:
         return "not reached"
     stats = solved[key]
-    value = (
-        format_mean_std(stats, "n")
-        if key == "generations"
-        else format_steps(stats["mean"]) + (f" ± {format_steps(stats['std'])}" if k > 1 else "")
-    )
+    if key == "generations":
+        value = format_mean_std(stats, "n")
+    elif key == "wall_minutes":
+        value = format_mean_std(stats, ".0f", " min")
+    else:
+        value = format_steps(stats["mean"]) + (f" ± {format_steps(stats['std'])}" if k > 1 else "")
     return f"{value} ({k}/{n})"
 
 
@@ -454,6 +469,7 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
                 format_mean_std(g["final_eval_best_raw"]),
                 _format_solved(g["solved"], "generations"),
                 _format_solved(g["solved"], "env_steps"),
+                _format_solved(g["solved"], "wall_minutes"),
             ]
         )
     lines += _table(
@@ -467,6 +483,7 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
             "final eval raw, best-ever genome",
             f"generations to {threshold:g}",
             f"env steps to {threshold:g}",
+            f"training time to {threshold:g}",
         ],
         rows,
     )
