@@ -6,7 +6,7 @@
 #   python train.py -m experiment=study_a   (the same runs one after the other, no report)
 experiment_name: study_a
 generations: 100000
-max_env_steps: 50000000      # the budget of each run (about 2.5-3 h on one core of this machine)
+max_env_steps: 60000000      # the budget of each run (at least 2 h on one core of this machine)
 stop_when_solved: true       # stop once the mean genome's 16-episode eval raw return >= 300
 tags: [study_a]
 es:
