@@ -144,7 +144,8 @@ class PopulationWalkerEnv(EnvBase):
             options = None if body is None else {"body": body}
             self._obs[slot], _ = self.walkers[slot].reset(seed=seed, options=options)
             if self._lidar is not None:
-                self._lidar.set_terrain(slot, self.walkers[slot].terrain_edges())
+                walker = self.walkers[slot]
+                self._lidar.set_terrain(slot, walker.terrain_edges(), walker.terrain_polygons())
             self._steps[slot] = 0
             self._active[slot] = True
         done = torch.from_numpy(~self._active).reshape(n, 1)

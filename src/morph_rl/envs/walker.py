@@ -271,18 +271,39 @@ class EvolvableBipedalWalker(stock.BipedalWalker):
             terminated = True
         return state, reward, terminated
 
-    def terrain_edges(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """``(v1, v2)``, the ``(E, 2)`` float32 end points of the terrain edges the lidar can
-        hit, left to right, or ``None`` on the hardcore terrain, whose obstacles (polygons) the
-        lidar hits too.
+    def terrain_edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(v1, v2)``, the ``(E, 2)`` float32 end points of the terrain's edges, left to right.
 
-        On the normal terrain the stock code makes one edge fixture per pair of consecutive
-        terrain points and nothing else the lidar can hit; Box2D stores the points as float32.
+        The stock code makes one edge fixture per pair of consecutive terrain points (Box2D
+        stores them as float32), on both terrains; the hardcore obstacles are polygons, see
+        :meth:`terrain_polygons`.
         """
-        if self.hardcore:
-            return None
         points = np.stack([self.terrain_x, self.terrain_y], axis=1).astype(np.float32)
         return points[:-1], points[1:]
+
+    def terrain_polygons(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(vertices, normals)``, ``(P, 4, 2)`` float32, of the polygons the lidar can hit (the
+        hardcore stumps, stairs and pit walls; none on the normal terrain), as Box2D holds them,
+        or ``None`` when some hittable fixture is neither such a polygon nor a terrain edge."""
+        if not self.hardcore:
+            return np.zeros((0, 4, 2), np.float32), np.zeros((0, 4, 2), np.float32)
+        vertices, normals = [], []
+        for body in self.terrain:
+            for fixture in body.fixtures:
+                shape = fixture.shape
+                if isinstance(shape, Box2D.b2EdgeShape) or not fixture.filterData.categoryBits & 1:
+                    continue
+                if not isinstance(shape, Box2D.b2PolygonShape) or len(shape.vertices) != 4:
+                    return None
+                if tuple(body.position) != (0, 0) or body.angle != 0:
+                    return None
+                vertices.append(shape.vertices)
+                normals.append(shape.normals)
+        shape = (len(vertices), 4, 2)
+        return (
+            np.array(vertices, dtype=np.float32).reshape(shape),
+            np.array(normals, dtype=np.float32).reshape(shape),
+        )
 
     @property
     def fell(self) -> bool:
