@@ -8,10 +8,12 @@ Measures, in one run pinned to one core, env steps per second of:
 * ``plain``: stock ``BipedalWalker-v3`` (``gymnasium.make``) driven by a numpy MLP per member
   in a plain gymnasium loop;
 * ``torchrl/K``: the population env with ``BodyParams`` and ``AugmentReward`` and the batched
-  population policy, ``K`` slots (1, 16, 64), through :func:`rollout_episodes`;
+  population policy, ``K`` slots (1, 16, 64), through :func:`rollout_episodes` (its slots'
+  lidar computed together, :mod:`morph_rl.envs.lidar`);
 * ``ceiling``: the simulator's own ceiling: the same episodes replayed from recorded actions on
   the walker, with no policy and no TorchRL (resets included), with the walker's own step (the
-  stock step without its numpy-scalar overhead, the step the population env uses);
+  stock step without its numpy-scalar overhead, each walker casting its own lidar rays in Box2D,
+  as a single walker must);
 * ``ceiling/stock-step``: the same replay through gymnasium's ``BipedalWalker.step`` (the same
   trajectories bit for bit, the simulator as gymnasium ships it).
 
