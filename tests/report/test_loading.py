@@ -109,12 +109,22 @@ def test_read_metrics_cases(tmp_path):
 
 def test_resumed_run_keeps_last_occurrence(tmp_path):
     path = tmp_path / "metrics.jsonl"
-    lines = [{"generation": g, "v": g} for g in (1, 2, 3)] + [{"generation": 3, "v": 30}]
-    lines += [{"generation": 4, "v": 4}]
+    # generations 2 and 3 logged again after a resume from generation 1's checkpoint
+    lines = [{"generation": g, "v": g} for g in (1, 2, 3)]
+    lines += [{"generation": g, "v": 10 * g} for g in (2, 3, 4)]
     path.write_text("".join(json.dumps(r) + "\n" for r in lines))
     rows, notes = read_metrics(path)
-    assert [r["v"] for r in rows] == [1, 2, 30, 4]
+    assert [r["v"] for r in rows] == [1, 20, 30, 40]
     assert "resumed" in notes[0]
+
+
+def test_a_final_evaluation_row_is_merged_into_its_generation(tmp_path):
+    path = tmp_path / "metrics.jsonl"
+    lines = [{"generation": g, "v": g} for g in (1, 2, 3)] + [{"generation": 3, "eval": 7.0}]
+    path.write_text("".join(json.dumps(r) + "\n" for r in lines))
+    rows, notes = read_metrics(path)
+    assert rows[-1] == {"generation": 3, "v": 3, "eval": 7.0} and len(rows) == 3
+    assert notes == []
 
 
 def test_config_fallback_and_corrupt_summary(tmp_path):

@@ -215,3 +215,25 @@ def test_long_evaluations_are_reported_per_run_and_over_seeds(clean_sweep, tmp_p
     assert "| symmetric |" not in section
     notes = next(r["notes"] for r in summary["runs"] if r["path"].endswith("/2"))
     assert any("evaluation.json unreadable" in n for n in notes)
+
+
+def test_a_run_ending_with_an_evaluation_only_row_keeps_its_last_body(clean_sweep, tmp_path):
+    import shutil
+
+    from morph_rl.analysis.summary import final_body
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(clean_sweep.runs["free_0"].path, run_dir)
+    rows = _rows(run_dir)
+    # what a run stopped by its env-step budget appends: the last generation's evaluation
+    final = {"generation": rows[-1]["generation"], "train/env_steps": rows[-1]["train/env_steps"]}
+    final |= {"eval/mean/raw_return_mean": 123.0, "eval/mean/return_mean": 123.0}
+    with open(run_dir / "metrics.jsonl", "a") as f:
+        f.write(json.dumps(final) + "\n")
+    (run,), _ = load_runs([run_dir])
+    assert run.body_row() == len(rows) - 1 and len(run.metrics) == len(rows)
+    assert not any("not increasing" in note for note in run.notes)
+    body = final_body(run)
+    assert body["leg1_top_w"] == pytest.approx(rows[-1]["body/mean/leg1_top_w"])
+    assert body["asymmetry"] == pytest.approx(rows[-1]["body/mean/asymmetry"])
+    assert run.metrics.last_finite("eval/mean/raw_return_mean")[1] == 123.0

@@ -219,12 +219,25 @@ class Run:
         values.update(dict(zip(spec.names, spec.original.tolist(), strict=True)))
         return values
 
-    def body(self, which: str = "mean", row: int = -1) -> dict[str, float]:
-        """Logged body of one row (``which``: ``"mean"`` or ``"best"``) in physical units.
+    def body_row(self, which: str = "mean") -> int:
+        """Index of the last row that logs the ``which`` body (``-1`` if none does): a run that
+        stops early ends with an evaluation-only row."""
+        finite = np.zeros(len(self.metrics), dtype=bool)
+        for name in WALKER_DEFAULTS:
+            column = self.metrics.get(f"body/{which}/{name}")
+            if len(column):
+                finite |= np.isfinite(column)
+        rows = np.flatnonzero(finite)
+        return int(rows[-1]) if rows.size else -1
+
+    def body(self, which: str = "mean", row: int | None = None) -> dict[str, float]:
+        """Logged body of one row (``which``: ``"mean"`` or ``"best"``; ``row``: default the
+        last row that logs it, see :meth:`body_row`) in physical units.
 
         Every walker quantity that the row logs as ``body/<which>/<name>``; derived quantities
         (``leg_area``, ``asymmetry``, ...) are left out, see :meth:`body_stats`.
         """
+        row = self.body_row(which) if row is None else row
         out = {}
         for name in WALKER_DEFAULTS:
             column = self.metrics.get(f"body/{which}/{name}")
@@ -232,8 +245,10 @@ class Run:
                 out[name] = float(column[row])
         return out
 
-    def body_stats(self, which: str = "mean", row: int = -1) -> dict[str, float]:
-        """Logged derived body quantities of one row (NaN where not logged)."""
+    def body_stats(self, which: str = "mean", row: int | None = None) -> dict[str, float]:
+        """Logged derived body quantities of one row (default as :meth:`body`; NaN where not
+        logged)."""
+        row = self.body_row(which) if row is None else row
         names = ("leg_area", "leg_area_pct", "shorter_leg_height", "asymmetry", "factor")
         return {
             name: float(self.metrics.get(f"body/{which}/{name}")[row])
@@ -337,6 +352,16 @@ def read_metrics(path: str | Path) -> tuple[list[dict[str, Any]], list[str]]:
     gens = [_to_float(row["generation"]) for row in rows]
     if any(not math.isfinite(g) for g in gens):
         raise RunLoadError(f"{path.name} has a non-numeric 'generation'")
+    # a run that stops early appends its last generation's evaluation as a row of its own
+    merged_rows: list[dict[str, Any]] = []
+    merged_gens: list[float] = []
+    for g, row in zip(gens, rows, strict=True):
+        if merged_gens and merged_gens[-1] == g:
+            merged_rows[-1] = merged_rows[-1] | row
+        else:
+            merged_rows.append(row)
+            merged_gens.append(g)
+    rows, gens = merged_rows, merged_gens
     if any(b <= a for a, b in zip(gens, gens[1:], strict=False)):
         by_gen = {g: row for g, row in zip(gens, rows, strict=True)}  # the last occurrence wins
         notes.append(

@@ -332,7 +332,7 @@ class Trainer:
                 reason = self.stop_reason()
                 if reason:
                     break
-            if not self.state.history or reason:
+            if not self.state.history or (reason and self.state.generation % cfg.eval.every):
                 # the last generation was not evaluated (early stop): evaluate it now
                 final = self.evaluate(evaluator)
                 loggers.log(
