@@ -18,7 +18,8 @@ around one random policy, the original body, one episode each, the stock 1600-st
   same episodes.
 
 ``--also-workers`` adds ``local/workers=N`` and ``ray/workers=N`` rows (same population, same
-rounds) for a scaling curve; ``--also-chunks-per-worker`` adds ``local/cpw=N`` rows.
+rounds) for a scaling curve; ``--also-chunks-per-worker`` adds ``ray/cpw=N`` rows (the local
+back-end has no chunks: its workers share the episodes out as they go).
 
 Every evaluator is built and warmed up (one untimed generation) before the timed rounds; the
 paths run in interleaved rounds and each ratio is taken within a round (the machine is shared),
@@ -136,6 +137,11 @@ def make_evotorch_path(
     return run
 
 
+def chunking(backend: str, chunks_per_worker: int) -> dict[str, int]:
+    """The ``chunks_per_worker`` argument where the back-end takes one (Ray's)."""
+    return {"chunks_per_worker": chunks_per_worker} if backend == "ray" else {}
+
+
 def run_evaluator_benchmark(
     members: int = 128,
     rounds: int = 3,
@@ -205,7 +211,7 @@ def run_evaluator_benchmark(
         elif name == "serial":
             add_evaluator(name, "serial")
         else:
-            add_evaluator(name, name, num_workers=workers, chunks_per_worker=chunks_per_worker)
+            add_evaluator(name, name, num_workers=workers, **chunking(name, chunks_per_worker))
     for backend in ("local", "ray"):
         if backend in paths:
             for n in also_workers:
@@ -214,10 +220,10 @@ def run_evaluator_benchmark(
                         f"{backend}/workers={n}",
                         backend,
                         num_workers=n,
-                        chunks_per_worker=chunks_per_worker,
+                        **chunking(backend, chunks_per_worker),
                     )
     for cpw in also_chunks_per_worker:
-        add_evaluator(f"local/cpw={cpw}", "local", num_workers=workers, chunks_per_worker=cpw)
+        add_evaluator(f"ray/cpw={cpw}", "ray", num_workers=workers, chunks_per_worker=cpw)
     lengths = None
     for evaluator in evaluators.values():
         # warm-up: workers started, envs built, actors placed
@@ -350,7 +356,7 @@ def main() -> None:
         type=int,
         nargs="*",
         default=[],
-        help="extra local back-end rows with these chunks_per_worker values",
+        help="extra ray back-end rows with these chunks_per_worker values",
     )
     parser.add_argument(
         "--max-episode-steps", type=int, default=None, help="time limit (default: stock 1600)"

@@ -88,11 +88,23 @@ def test_serial_matches_evaluate_genomes_and_reuses_its_env(data, reference):
         assert_same(evaluator.evaluate(genomes, seeds), reference)
 
 
-@pytest.mark.parametrize(("workers", "chunks"), [(2, 1), (1, 3), (2, 4)])
-def test_local_matches_serial(data, reference, workers, chunks):
-    with make_evaluator("local", CONFIG, num_workers=workers, chunks_per_worker=chunks) as ev:
+@pytest.mark.parametrize("workers", [1, 2, 3])
+def test_local_matches_serial(data, reference, workers):
+    with make_evaluator("local", CONFIG, num_workers=workers) as ev:
         assert ev.num_workers == workers
         assert_same(ev.evaluate(*data), reference)
+        assert_same(ev.evaluate(*data), reference)
+
+
+def test_local_workers_share_the_episodes_out_as_they_go(data, reference):
+    # 16 episodes, 2 workers with 6 slots each: 4 are left for whichever worker frees a slot
+    with make_evaluator("local", CONFIG, num_workers=2) as ev:
+        assert ev._slots(MEMBERS * EPISODES) == 6
+        claimed = []
+        ev._on_dispatch = lambda i, pid, round_: claimed.append(i)
+        assert_same(ev.evaluate(*data), reference)
+        assert sorted(claimed) == [0, 1]  # both workers took part in the one round
+        assert ev._counter.value == MEMBERS * EPISODES
 
 
 def test_local_reuses_its_workers_between_generations(local2, data, reference):
@@ -142,7 +154,7 @@ def test_split_rows_is_contiguous_and_balanced():
 # -- faults -----------------------------------------------------------------------------------
 
 
-def test_killed_worker_is_replaced_and_its_chunk_rerun(local2, data, reference, caplog):
+def test_killed_worker_is_replaced_and_its_episodes_rerun(local2, data, reference, caplog):
     pids = local2.worker_pids
     victims = kill_once(local2)
     with caplog.at_level(logging.WARNING, logger="morph_rl.evaluation"):
@@ -156,7 +168,7 @@ def test_killed_worker_is_replaced_and_its_chunk_rerun(local2, data, reference, 
     assert_same(local2.evaluate(*data), reference)
 
 
-def test_hung_worker_is_killed_after_the_chunk_timeout(data, reference):
+def test_hung_worker_is_killed_after_the_timeout(data, reference):
     with make_evaluator("local", CONFIG, num_workers=2, chunk_timeout_s=2.0) as evaluator:
         victims = kill_once(evaluator, signal.SIGSTOP)
         assert_same(evaluator.evaluate(*data), reference)
@@ -190,6 +202,7 @@ def test_gives_up_after_max_retries_and_stays_usable(data, reference):
         ("local", {"num_workers": -2}, "num_workers=-2"),
         ("local", {"num_workers": 1.5}, "num_workers=1.5"),
         ("local", {"chunks_per_worker": 0}, "chunks_per_worker=0"),
+        ("local", {"chunks_per_worker": 2}, "only used by backend 'ray'"),
         ("local", {"max_retries": -1}, "max_retries=-1"),
         ("local", {"chunk_timeout_s": 0.0}, "chunk_timeout_s=0.0"),
         ("local", {"start_method": "fork"}, "start_method='fork'"),

@@ -67,10 +67,13 @@ def make_evaluator(
             already initialized Ray, every CPU of the cluster. Must be 1 (or ``None``) for
             ``"serial"``.
         ray_address: an existing Ray cluster (``ray.init(address=...)``); only for ``"ray"``.
-        chunks_per_worker: chunks per worker per generation (the population is cut into
-            ``num_workers * chunks_per_worker`` contiguous chunks, at most one per member).
-        max_retries: re-runs of a chunk whose worker died before raising ``RuntimeError``.
-        chunk_timeout_s: a chunk running longer is treated as a hung worker: killed and re-run
+        chunks_per_worker: ``"ray"`` only: chunks per actor per generation (the population is
+            cut into ``num_workers * chunks_per_worker`` contiguous chunks, at most one per
+            member). The ``"local"`` workers share the episodes out as they go instead.
+        max_retries: ``"local"``: workers a generation may lose (their episodes are re-run);
+            ``"ray"``: re-runs of a chunk whose actor died; then ``RuntimeError``.
+        chunk_timeout_s: a worker busy with one generation (``"local"``) or one chunk
+            (``"ray"``) longer than this is treated as hung: killed and its episodes re-run
             (``None``: no limit).
         start_method: multiprocessing start method of the ``"local"`` workers.
         ray_init_kwargs: extra ``ray.init`` keyword arguments (``"ray"``, when it calls it).
@@ -88,6 +91,10 @@ def make_evaluator(
     if num_workers is not None:
         _check_int("num_workers", num_workers, 1)
     _check_int("chunks_per_worker", chunks_per_worker, 1)
+    if chunks_per_worker != 1 and backend != "ray":
+        raise ValueError(
+            f"chunks_per_worker={chunks_per_worker} is only used by backend 'ray', not {backend!r}"
+        )
     _check_int("max_retries", max_retries, 0)
     if chunk_timeout_s is not None and not chunk_timeout_s > 0:
         raise ValueError(f"chunk_timeout_s={chunk_timeout_s!r} must be > 0 or None")
@@ -108,7 +115,6 @@ def make_evaluator(
         return LocalEvaluator(
             config,
             num_workers if num_workers is not None else local_cores(),
-            chunks_per_worker=chunks_per_worker,
             max_retries=max_retries,
             chunk_timeout_s=chunk_timeout_s,
             start_method=start_method,

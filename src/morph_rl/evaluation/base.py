@@ -22,9 +22,11 @@ import torch
 from torchrl.envs import EnvBase
 
 from morph_rl.evaluation.rollout import (
+    Claim,
     EpisodeResults,
     RewardShaping,
     RolloutConfig,
+    evaluate_claimed,
     evaluate_genomes,
 )
 
@@ -171,10 +173,10 @@ class RolloutWorker:
     """The worker side of every back-end: the envs it keeps between generations.
 
     An env is built the first time a chunk needs it, with ``min(config.num_slots, M * E)``
-    slots, and kept (a few sizes at most: the last chunk of a population may be smaller). A
-    population env reused for fewer tasks than slots would leave its idle slots pointing at the
-    previous chunk's members, which the policy then indexes out of range, so each size gets its
-    own env. All envs are rebuilt when the config changes.
+    slots (or the slots asked for), and kept (a few at most: the last chunk of a population may
+    be smaller). A population env reused for fewer members would leave its idle slots pointing
+    at the previous chunk's members, which the policy then indexes out of range, so each
+    (slots, members) pair gets its own env. All envs are rebuilt when the config changes.
 
     Args:
         max_envs: env sizes kept at once (least recently used are closed first).
@@ -183,7 +185,7 @@ class RolloutWorker:
     def __init__(self, max_envs: int = 3) -> None:
         self._blob: bytes | None = None
         self._config: RolloutConfig | None = None
-        self._envs: OrderedDict[int, EnvBase] = OrderedDict()
+        self._envs: OrderedDict[tuple[int, int], EnvBase] = OrderedDict()
         self._max_envs = max_envs
 
     def evaluate(
@@ -194,20 +196,40 @@ class RolloutWorker:
         shaping: RewardShaping | None = None,
     ) -> EpisodeResults:
         """Score one chunk with the (pickled) config ``config_blob``."""
+        config, env = self._env(config_blob, seeds.size, len(genomes))
+        return evaluate_genomes(config, genomes, seeds, env=env, shaping=shaping)
+
+    def evaluate_claimed(
+        self,
+        config_blob: bytes,
+        genomes: np.ndarray,
+        seeds: np.ndarray,
+        claim: Claim,
+        slots: int,
+        shaping: RewardShaping | None = None,
+    ) -> tuple[EpisodeResults, np.ndarray]:
+        """Score the episodes of the population that ``claim`` hands out, in at most ``slots``
+        slots: ``(results, ran mask)`` (see :func:`~morph_rl.evaluation.rollout.rollout_claimed`)."""
+        config, env = self._env(config_blob, slots, len(genomes))
+        return evaluate_claimed(config, genomes, seeds, claim, env=env, shaping=shaping)
+
+    def _env(
+        self, config_blob: bytes, wanted_slots: int, members: int
+    ) -> tuple[RolloutConfig, EnvBase]:
         if config_blob != self._blob:
             self.close()
             self._config = pickle.loads(config_blob)
             self._blob = config_blob
         config = self._config
-        slots = min(config.num_slots, seeds.size)
-        env = self._envs.pop(slots, None)
+        slots = max(1, min(config.num_slots, wanted_slots))
+        env = self._envs.pop((slots, members), None)
         if env is None:
             env = config.make_env(slots)
-        self._envs[slots] = env
+        self._envs[slots, members] = env
         while len(self._envs) > self._max_envs:
             _, old = self._envs.popitem(last=False)
             old.close()
-        return evaluate_genomes(config, genomes, seeds, env=env, shaping=shaping)
+        return config, env
 
     def close(self) -> None:
         """Close every env."""

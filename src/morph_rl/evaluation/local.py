@@ -2,41 +2,40 @@
 
 Each worker is a process (``forkserver`` by default, so a replacement starts in milliseconds
 from a server that has already imported torch and TorchRL) running :func:`_worker_main`: one
-torch thread, its envs built once from the rollout config and kept between generations. The
-population is cut into contiguous chunks handed to idle workers; each reply is placed back at
-its chunk's rows.
+torch thread, its envs built once from the rollout config and kept between generations.
 
-Faults: a worker that dies (or overruns ``chunk_timeout_s`` and is killed) is replaced by a new
-process and its chunk goes back to the front of the queue; results are the same as an
-undisturbed run because an episode depends only on its genome and seed. A chunk that has lost
-its worker more than ``max_retries`` times raises :class:`RuntimeError`. A Python exception in
-a worker is a bug, not a fault: it is raised at once with the worker's traceback.
+The episodes of a generation are shared out as the workers go, not cut into fixed chunks: every
+worker gets the whole population and claims its next episode from a counter in shared memory
+whenever one of its slots frees, so a worker whose walkers fall early takes more episodes and
+no core idles while another finishes a long chunk. Each worker steps at most ``STEAL_FILL`` of
+an even share at once (the rest is claimed as slots free). An episode's result depends only on
+its genome and seed, so the results are the same whoever runs which episode.
+
+Faults: a worker that dies (or stays busy past ``chunk_timeout_s`` and is killed) is replaced by
+a new process; the episodes it had claimed and not returned are run again, by whichever workers
+are there, in a further round. A generation that loses more than ``max_retries`` workers raises
+:class:`RuntimeError`. A Python exception in a worker is a bug, not a fault: it is raised at once
+with the worker's traceback.
 """
 
 from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import multiprocessing as mp
 import os
 import signal
 import time
 import traceback
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from multiprocessing.connection import Connection, wait
 from typing import Any, Literal
 
 import numpy as np
 
-from morph_rl.evaluation.base import (
-    Evaluator,
-    RolloutWorker,
-    assemble,
-    chunk_queue,
-    retry_chunk,
-)
+from morph_rl.evaluation.base import Evaluator, RolloutWorker
 from morph_rl.evaluation.rollout import EpisodeResults, RewardShaping, RolloutConfig
 
 log = logging.getLogger(__name__)
@@ -46,8 +45,8 @@ __all__ = ["LocalEvaluator", "StartMethod"]
 StartMethod = Literal["forkserver", "spawn"]
 
 
-def _worker_main(conn: Connection) -> None:
-    """A worker process: score chunks sent over ``conn`` until told to stop or orphaned."""
+def _worker_main(conn: Connection, counter: Any) -> None:
+    """A worker process: score what is sent over ``conn`` until told to stop or orphaned."""
     # Ctrl-C reaches the whole process group; the parent decides what to do with its workers
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     import torch
@@ -63,9 +62,11 @@ def _worker_main(conn: Connection) -> None:
                 break
             if message[0] == "close":
                 break
-            _, task, blob, genomes, seeds, shaping = message
+            _, task, blob, genomes, seeds, shaping, todo, slots = message
             try:
-                reply = ("ok", task, worker.evaluate(blob, genomes, seeds, shaping))
+                claim = _claimer(counter, todo)
+                result = worker.evaluate_claimed(blob, genomes, seeds, claim, slots, shaping)
+                reply = ("ok", task, result)
             except Exception:
                 reply = ("error", task, traceback.format_exc())
             conn.send(reply)
@@ -73,29 +74,46 @@ def _worker_main(conn: Connection) -> None:
         worker.close()
 
 
+def _claimer(counter: Any, todo: np.ndarray) -> Callable[[], int | None]:
+    """The next of ``todo`` that no worker has claimed yet (``counter`` counts the claims)."""
+
+    def claim() -> int | None:
+        with counter.get_lock():
+            k = counter.value
+            if k >= len(todo):
+                return None
+            counter.value = k + 1
+        return int(todo[k])
+
+    return claim
+
+
+#: Share of an even split of the episodes a worker steps at once (its slots); the rest is
+#: claimed as slots free, which evens out the workers' loads.
+STEAL_FILL = 0.75
+
+
 @dataclass
 class _Worker:
     process: Any  # a multiprocessing Process of the evaluator's context
     conn: Connection
     ready: bool = False
-    task: tuple[int, int] | None = None  # (generation, chunk) being evaluated
+    task: tuple[int, int] | None = None  # (generation, round) being evaluated
     dispatched_at: float = 0.0
     startup_failures: int = 0
     pid: int | None = field(default=None)
 
 
 class LocalEvaluator(Evaluator):
-    """Evaluates population chunks in persistent worker processes.
+    """Evaluates populations in persistent worker processes that share the episodes out.
 
     Args:
         config: the rollout config.
         num_workers: worker processes (typically the number of usable cores).
-        chunks_per_worker: the population is cut into ``num_workers * chunks_per_worker``
-            contiguous chunks (at most ``P``); more chunks balance uneven episode lengths
-            better, fewer keep each worker's env batch fuller.
-        max_retries: times a chunk is re-run after losing its worker before giving up.
-        chunk_timeout_s: a chunk running longer is treated as a hung worker (killed and
-            re-run); ``None``: no limit.
+        max_retries: workers a generation may lose (their episodes are re-run) before giving
+            up.
+        chunk_timeout_s: a worker busy with one generation longer than this is treated as hung
+            (killed, its episodes re-run); ``None``: no limit.
         start_method: ``"forkserver"`` (fast replacements) or ``"spawn"``.
     """
 
@@ -104,7 +122,6 @@ class LocalEvaluator(Evaluator):
         config: RolloutConfig,
         num_workers: int,
         *,
-        chunks_per_worker: int = 1,
         max_retries: int = 3,
         chunk_timeout_s: float | None = None,
         start_method: StartMethod = "forkserver",
@@ -117,11 +134,13 @@ class LocalEvaluator(Evaluator):
             # imported once by the fork server, so every worker starts with torch and TorchRL
             self._ctx.set_forkserver_preload([__name__])
         self._num_workers = num_workers
-        self._chunks_per_worker = chunks_per_worker
         self._max_retries = max_retries
         self._chunk_timeout_s = chunk_timeout_s
         self._generation = 0
-        # test hook, called after a chunk is sent: (worker index, worker pid, chunk index)
+        self._round = 0
+        # the claim counter of the current round, shared by every worker (replacements too)
+        self._counter = self._ctx.Value("q", 0)
+        # test hook, called after a round is sent to a worker: (worker index, pid, round)
         self._on_dispatch: Callable[[int, int, int], None] | None = None
         self._workers: list[_Worker] = [self._start_worker() for _ in range(num_workers)]
 
@@ -141,7 +160,7 @@ class LocalEvaluator(Evaluator):
     def _start_worker(self, startup_failures: int = 0) -> _Worker:
         parent, child = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
-            target=_worker_main, args=(child,), daemon=True, name="morph_rl-eval"
+            target=_worker_main, args=(child, self._counter), daemon=True, name="morph_rl-eval"
         )
         process.start()
         child.close()
@@ -151,22 +170,28 @@ class LocalEvaluator(Evaluator):
         """Block until worker ``i`` is ready or has been replaced (used outside evaluate)."""
         w = self._workers[i]
         wait([w.conn, w.process.sentinel])
-        self._receive(i, generation=-1, parts={}, pending=deque(), attempts=[], rows=[])
+        self._receive(i, task=None, on_result=lambda result: None)
 
-    def _replace(
-        self, i: int, reason: str, gen: int, pending: deque, attempts: list[int], rows: list[slice]
-    ) -> None:
-        """Worker ``i`` is gone: start a new one and put its chunk back in the queue."""
+    def _replace(self, i: int, reason: str, task: tuple[int, int] | None) -> bool:
+        """Worker ``i`` is gone: start a new one. Returns whether it was running ``task``."""
         w = self._workers[i]
         w.process.join(timeout=1.0)
         exitcode = w.process.exitcode
         w.conn.close()
         failures = 0 if w.ready else w.startup_failures + 1
         self._workers[i] = self._start_worker(failures)
-        if w.task is not None and w.task[0] == gen:
-            lost = f"worker {i} (pid {w.pid}, {reason}, exit code {exitcode})"
-            retry_chunk(w.task[1], rows, attempts, pending, self._max_retries, lost)
-        elif not w.ready:
+        if task is not None and w.task == task:
+            log.warning(
+                "generation %d lost its worker %d (pid %s, %s, exit code %s); its unfinished "
+                "episodes are run again",
+                task[0],
+                i,
+                w.pid,
+                reason,
+                exitcode,
+            )
+            return True
+        if not w.ready:
             if failures > self._max_retries:
                 raise RuntimeError(
                     f"worker {i} failed to start {failures} times in a row (exit code "
@@ -177,23 +202,17 @@ class LocalEvaluator(Evaluator):
             )
         else:
             log.warning(
-                "worker %d (pid %s) %s between chunks (exit code %s); replaced",
+                "worker %d (pid %s) %s between generations (exit code %s); replaced",
                 i,
                 w.pid,
                 reason,
                 exitcode,
             )
+        return False
 
-    def _receive(
-        self,
-        i: int,
-        generation: int,
-        parts: dict[int, EpisodeResults],
-        pending: deque,
-        attempts: list[int],
-        rows: list[slice],
-    ) -> None:
-        """Read everything worker ``i`` has sent; replace it if it has died."""
+    def _receive(self, i: int, task: tuple[int, int] | None, on_result) -> bool:
+        """Read everything worker ``i`` has sent (results of ``task`` go to ``on_result``);
+        replace it if it has died. Returns whether it died while running ``task``."""
         w = self._workers[i]
         try:
             while w.conn.poll():
@@ -202,58 +221,93 @@ class LocalEvaluator(Evaluator):
                 if kind == "ready":
                     w.ready, w.pid, w.startup_failures = True, message[1], 0
                     continue
-                task, payload = message[1], message[2]
-                if task != w.task:
+                if message[1] != w.task:
                     continue  # cannot happen: a worker runs one task at a time
                 w.task = None
-                if task[0] != generation:
-                    continue  # a chunk of an interrupted generation
+                if message[1] != task:
+                    continue  # a round of an interrupted generation
                 if kind == "error":
-                    chunk_rows = rows[task[1]]
                     raise RuntimeError(
-                        f"worker {i} (pid {w.pid}) failed on chunk {task[1]} (members "
-                        f"{chunk_rows.start}..{chunk_rows.stop - 1}):\n{payload}"
+                        f"worker {i} (pid {w.pid}) failed in generation {task[0]}:\n{message[2]}"
                     )
-                parts[task[1]] = payload
+                on_result(message[2])
         except (EOFError, OSError):
-            self._replace(i, "died", generation, pending, attempts, rows)
-            return
+            return self._replace(i, "died", task)
         if not w.process.is_alive():
-            self._replace(i, "died", generation, pending, attempts, rows)
+            return self._replace(i, "died", task)
+        return False
 
     # -- evaluation -------------------------------------------------------------------------------
+    def _slots(self, episodes: int) -> int:
+        if self._num_workers == 1:
+            return episodes
+        return max(1, math.ceil(STEAL_FILL * episodes / self._num_workers))
+
     def _evaluate(
         self, genomes: np.ndarray, seeds: np.ndarray, shaping: RewardShaping | None
     ) -> EpisodeResults:
         self._generation += 1
         gen = self._generation
-        rows, pending, attempts, parts = chunk_queue(
-            len(genomes), self._num_workers * self._chunks_per_worker
-        )
-        while len(parts) < len(rows):
-            for i in range(self._num_workers):
-                w = self._workers[i]
-                if not pending or not w.ready or w.task is not None:
-                    continue
-                chunk = pending.popleft()
-                w.task, w.dispatched_at = (gen, chunk), time.monotonic()
-                r = rows[chunk]
-                try:
-                    w.conn.send(("eval", w.task, self._config_blob, genomes[r], seeds[r], shaping))
-                except OSError:
-                    self._replace(i, "died", gen, pending, attempts, rows)
-                    continue
-                if self._on_dispatch is not None:
-                    self._on_dispatch(i, w.pid, chunk)
-            waitables = {}
-            for i, w in enumerate(self._workers):
-                waitables[w.conn] = waitables[w.process.sentinel] = i
-            for obj in wait(list(waitables), timeout=self._wait_timeout()):
-                i = waitables[obj]
-                if self._workers[i].conn is obj or self._workers[i].process.sentinel is obj:
-                    self._receive(i, gen, parts, pending, attempts, rows)
-            self._kill_overdue()
-        return assemble(len(genomes), seeds.shape[1], parts, rows)
+        out = EpisodeResults.empty(*seeds.shape)
+        done = np.zeros(seeds.size, dtype=bool)
+        losses = 0
+
+        def on_result(result: tuple[EpisodeResults, np.ndarray]) -> None:
+            part, ran = result
+            for f in fields(EpisodeResults):
+                getattr(out, f.name)[ran] = getattr(part, f.name)[ran]
+            done[ran.reshape(-1)] = True
+
+        todo = np.arange(seeds.size)
+        while todo.size:
+            self._round += 1
+            task = (gen, self._round)
+            self._counter.value = 0  # no worker is claiming: every earlier round has ended
+            slots = self._slots(todo.size)
+            while True:
+                unclaimed = self._counter.value < todo.size
+                for i in range(self._num_workers):
+                    w = self._workers[i]
+                    if not unclaimed or not w.ready or w.task is not None:
+                        continue
+                    w.task, w.dispatched_at = task, time.monotonic()
+                    message = (
+                        "eval",
+                        task,
+                        self._config_blob,
+                        genomes,
+                        seeds,
+                        shaping,
+                        todo,
+                        slots,
+                    )
+                    try:
+                        w.conn.send(message)
+                    except OSError:
+                        losses += self._replace(i, "died", task)
+                        continue
+                    if self._on_dispatch is not None:
+                        self._on_dispatch(i, w.pid, self._round)
+                busy = [w for w in self._workers if w.task == task]
+                if not busy and not (
+                    unclaimed and any(w.process.is_alive() for w in self._workers)
+                ):
+                    break
+                waitables = {}
+                for i, w in enumerate(self._workers):
+                    waitables[w.conn] = waitables[w.process.sentinel] = i
+                for obj in wait(list(waitables), timeout=self._wait_timeout()):
+                    i = waitables[obj]
+                    if self._workers[i].conn is obj or self._workers[i].process.sentinel is obj:
+                        losses += self._receive(i, task, on_result)
+                if losses > self._max_retries:
+                    raise RuntimeError(
+                        f"generation {gen} lost {losses} workers; giving up after "
+                        f"max_retries={self._max_retries}"
+                    )
+                self._kill_overdue()
+            todo = np.flatnonzero(~done)
+        return out
 
     def _wait_timeout(self) -> float | None:
         if self._chunk_timeout_s is None:
@@ -268,7 +322,7 @@ class LocalEvaluator(Evaluator):
         return max(0.0, min(busy) + self._chunk_timeout_s - time.monotonic()) + 0.01
 
     def _kill_overdue(self) -> None:
-        """Kill workers whose chunk overran ``chunk_timeout_s``; the next wait sees them die."""
+        """Kill workers busy past ``chunk_timeout_s``; the next wait sees them die."""
         if self._chunk_timeout_s is None:
             return
         now = time.monotonic()

@@ -8,6 +8,7 @@ stays full and TorchRL's per-step cost is shared by all slots until the queue ru
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -113,6 +114,12 @@ class EpisodeResults:
         }
 
 
+#: Hands out the next episode to run, as an index into the ``members x episodes`` tasks in
+#: row-major order (member ``i // episodes``, episode ``i % episodes``), or ``None`` when none
+#: is left. Workers sharing one population each call theirs when a slot frees.
+Claim = Callable[[], "int | None"]
+
+
 def rollout_episodes(
     env: EnvBase,
     policy: torch.nn.Module,
@@ -133,9 +140,26 @@ def rollout_episodes(
 
     An episode's result depends only on its member's weights and body and its seed.
     """
+    tasks = iter(range(np.asarray(seeds).size))
+    results, _ = rollout_claimed(env, policy, body_genes, seeds, lambda: next(tasks, None), shaping)
+    return results
+
+
+def rollout_claimed(
+    env: EnvBase,
+    policy: torch.nn.Module,
+    body_genes: torch.Tensor,
+    seeds: np.ndarray,
+    claim: Claim,
+    shaping: RewardShaping = NO_SHAPING,
+) -> tuple[EpisodeResults, np.ndarray]:
+    """:func:`rollout_episodes` for the episodes ``claim`` hands out (until it returns
+    ``None``); returns the results and the ``(members, episodes)`` mask of the episodes run
+    (the other entries are left empty)."""
     seeds = np.asarray(seeds, dtype=np.int64)
     members, episodes = seeds.shape
     results = EpisodeResults.empty(members, episodes)
+    ran = np.zeros((members, episodes), dtype=bool)
     tasks = [(m, e) for m in range(members) for e in range(episodes)]
     n = env.batch_size[0]
     dim = body_genes.shape[-1]
@@ -144,7 +168,6 @@ def rollout_episodes(
     slot_task = np.full(n, -1)
     ret, raw, fit, last, steps = (np.zeros(n) for _ in range(5))
     failed = np.zeros(n, dtype=bool)
-    pending = iter(range(len(tasks)))
 
     td = TensorDict(
         {
@@ -162,7 +185,7 @@ def rollout_episodes(
         # give free slots the next pending tasks
         assigned = []
         for slot in free_slots.tolist():
-            task = next(pending, None)
+            task = claim()
             if task is None:
                 break
             slot_task[slot] = task
@@ -173,7 +196,7 @@ def rollout_episodes(
             failed[assigned] = False
         active = slot_task >= 0
         if not active.any():
-            return results
+            return results, ran
 
         action = policy(td).get("action")
         action_np = action.numpy()
@@ -213,6 +236,7 @@ def rollout_episodes(
                 failed[slot],
                 shaping,
             )
+            ran[m, e] = True
             slot_task[slot] = -1
         free_slots = finished
 
@@ -266,6 +290,23 @@ def evaluate_genomes(
     ``env`` is reused when given (a worker keeps one between generations); else one is made with
     ``min(num_slots, M * episodes)`` slots.
     """
+    tasks = iter(range(np.asarray(seeds).size))
+    results, _ = evaluate_claimed(
+        config, genomes, seeds, lambda: next(tasks, None), env=env, shaping=shaping
+    )
+    return results
+
+
+def evaluate_claimed(
+    config: RolloutConfig,
+    genomes: torch.Tensor | np.ndarray,
+    seeds: np.ndarray,
+    claim: Claim,
+    env: EnvBase | None = None,
+    shaping: RewardShaping | None = None,
+) -> tuple[EpisodeResults, np.ndarray]:
+    """:func:`evaluate_genomes` of the episodes ``claim`` hands out: ``(results, ran mask)``,
+    see :func:`rollout_claimed`."""
     genomes = torch.as_tensor(np.asarray(genomes), dtype=torch.float64)
     seeds = np.asarray(seeds, dtype=np.int64)
     if genomes.ndim != 2 or seeds.ndim != 2 or seeds.shape[0] != genomes.shape[0]:
@@ -273,14 +314,18 @@ def evaluate_genomes(
             f"genomes {tuple(genomes.shape)} and seeds {seeds.shape} must be (M, D) and (M, E)"
         )
     weights, genes = config.layout.split(genomes)
-    policy_spec = config.layout.policy
-    policy = make_population_policy(policy_spec, weights.float())
+    policy = make_population_policy(config.layout.policy, weights.float())
     own_env = env is None
     if own_env:
         env = config.make_env(min(config.num_slots, seeds.size))
     try:
-        return rollout_episodes(
-            env, policy, genes.float(), seeds, config.shaping if shaping is None else shaping
+        return rollout_claimed(
+            env,
+            policy,
+            genes.float(),
+            seeds,
+            claim,
+            config.shaping if shaping is None else shaping,
         )
     finally:
         if own_env:
