@@ -18,6 +18,11 @@ run. Then each finished run's best genome is scored over ``--episodes`` episodes
 ``python -m morph_rl.evaluate`` (skipped when its evaluation is newer than the run's checkpoint),
 and ``python -m morph_rl.report`` writes ``<out>/report``. A failed run is reported and the
 others go on; the exit code is then 1.
+
+``--publish DIR`` then copies what a results folder under version control should hold into
+``DIR``: per run its ``metrics.csv``, ``config.yaml``, ``summary.json`` and long evaluation
+(numbers and body picture), and the report; no checkpoints, wandb files or videos. A
+``README.md`` there records the command, the commit and the date.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import json
 import logging
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -193,6 +199,43 @@ def needs_evaluation(run: StudyRun) -> bool:
     return not evaluation.exists() or evaluation.stat().st_mtime < checkpoint.stat().st_mtime
 
 
+#: Per run, what ``--publish`` copies (relative to the run directory).
+PUBLISHED = (
+    "metrics.csv",
+    "config.yaml",
+    "summary.json",
+    "evaluation/evaluation.json",
+    "evaluation/body_best_eval.png",
+)
+
+
+def publish(runs: Sequence[StudyRun], out: Path, dest: Path, command: str) -> Path:
+    """Copy the runs' :data:`PUBLISHED` files and ``<out>/report`` into ``dest``, with a
+    ``README.md`` giving ``command``, the git commit and the date; returns ``dest``."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for run in runs:
+        for name in PUBLISHED:
+            source = run.run_dir / name
+            if source.is_file():
+                target = dest / run.name / Path(name).name
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(source, target)
+    if (out / "report").is_dir():
+        shutil.copytree(out / "report", dest / "report", dirs_exist_ok=True)
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True
+    ).stdout.strip()
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    (dest / "README.md").write_text(
+        f"# {out.name}\n\nPublished {stamp} at commit `{commit or 'unknown'}` by\n\n"
+        f"```bash\n{command}\n```\n\nPer run: `metrics.csv` (every generation), `config.yaml`, "
+        "`summary.json`, the long evaluation of its best genome (`evaluation.json`, "
+        "`body_best_eval.png`); `report/`: the figures and `summary.md` of "
+        "`python -m morph_rl.report` over these runs.\n"
+    )
+    return dest
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m morph_rl.study", description=__doc__.split("\n\n")[0]
@@ -203,6 +246,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=local_cores(), help="runs at a time")
     parser.add_argument("--episodes", type=int, default=100, help="long evaluation episodes")
     parser.add_argument("--no-report", action="store_true", help="train only")
+    parser.add_argument(
+        "--publish", type=Path, default=None, help="copy the results (no checkpoints) here"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s] %(message)s")
     if args.jobs < 1 or args.episodes < 1:
@@ -230,6 +276,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             log.info("evaluating %s over %d episodes", run.name, args.episodes)
             evaluate_run(run.run_dir, "best_eval", args.episodes, num_workers=args.jobs)
     report_code = report_main([str(out), "--out", str(out / "report"), "-q"])
+    if args.publish is not None:
+        command = "python -m morph_rl.study " + " ".join(
+            [args.experiment, *args.overrides, f"--episodes {args.episodes}"]
+        )
+        log.info("published to %s", publish(runs, out, args.publish, command))
     failed = [name for name, code in codes.items() if code]
     if failed:
         print(f"failed runs: {', '.join(failed)} (logs beside them)", file=sys.stderr)

@@ -73,7 +73,20 @@ def test_a_tiny_study_trains_evaluates_reports_and_continues_without_redoing(tmp
         for name in names
     }
     # the same command again: every run has spent its budget, nothing is redone
-    assert main(args) == 0
+    assert main([*args, "--publish", str(tmp_path / "published")]) == 0
     for name in names:
         assert (out / name / "metrics.jsonl").read_text() == before[name][0]
         assert (out / name / "evaluation" / "evaluation.json").stat().st_mtime_ns == before[name][1]
+    published = tmp_path / "published"
+    for name in names:
+        assert sorted(p.name for p in (published / name).iterdir()) == [
+            "body_best_eval.png",
+            "config.yaml",
+            "evaluation.json",
+            "metrics.csv",
+            "summary.json",
+        ]
+    assert (published / "report" / "summary.md").is_file()
+    readme = (published / "README.md").read_text()
+    assert "python -m morph_rl.study study_b seed=0 augmentation=free,small" in readme
+    assert not list(published.rglob("*.pt")) and not list(published.rglob("*.mp4"))
