@@ -174,6 +174,8 @@ class MorphologySpec:
             body = self.from_dict(body)
         body = np.asarray(body, dtype=np.float64)
         self._check_last_dim(body, "body")
+        if self.dim == 0:
+            return body  # a fixed body (no parameters): nothing to check
         flat = body.reshape(-1, self.dim)
         for j, p in enumerate(self.parameters):
             column = flat[:, j]

@@ -75,6 +75,15 @@ def test_an_env_step_budget_stops_the_run_after_the_generation_that_reaches_it(t
     assert summary["stop_reason"] == "env_step_budget"
 
 
+def test_the_original_body_morphology_trains_only_the_policy(tmp_path, tiny):
+    run_dir = tmp_path / "run"
+    run_train(*tiny, "morphology=fixed", f"hydra.run.dir={run_dir}")
+    rows = read_rows(run_dir)
+    assert len(rows) == 3 and all(r["train/env_steps"] > 0 for r in rows)
+    assert rows[-1]["body/mean/leg_area_pct"] == 100.0  # the stock legs, every generation
+    assert json.loads((run_dir / "summary.json").read_text())["status"] == "finished"
+
+
 def test_a_time_limit_counts_the_run_s_own_time_over_resumes(tmp_path, tiny):
     run_dir = tmp_path / "run"
     budget = ["generations=50", "time_limit_minutes=0.0001"]
