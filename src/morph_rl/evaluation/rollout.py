@@ -140,9 +140,15 @@ def rollout_episodes(
 
     An episode's result depends only on its member's weights and body and its seed.
     """
-    tasks = iter(range(np.asarray(seeds).size))
-    results, _ = rollout_claimed(env, policy, body_genes, seeds, lambda: next(tasks, None), shaping)
+    results, _ = rollout_claimed(env, policy, body_genes, seeds, claim_all(seeds), shaping)
     return results
+
+
+def claim_all(seeds: np.ndarray) -> Claim:
+    """A :data:`Claim` handing out every episode of ``seeds`` (``(members, episodes)``) in
+    order: one worker running the whole population."""
+    tasks = iter(range(np.asarray(seeds).size))
+    return lambda: next(tasks, None)
 
 
 def rollout_claimed(
@@ -290,9 +296,8 @@ def evaluate_genomes(
     ``env`` is reused when given (a worker keeps one between generations); else one is made with
     ``min(num_slots, M * episodes)`` slots.
     """
-    tasks = iter(range(np.asarray(seeds).size))
     results, _ = evaluate_claimed(
-        config, genomes, seeds, lambda: next(tasks, None), env=env, shaping=shaping
+        config, genomes, seeds, claim_all(seeds), env=env, shaping=shaping
     )
     return results
 

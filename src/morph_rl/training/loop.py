@@ -297,13 +297,12 @@ class Trainer:
         cfg = self.cfg
         if resumed and checkpoint_path(self.run_dir).exists():
             self.restore()
-            if self.state.generation >= cfg.generations or self.stop_reason():
+            ended = self.stop_reason() or (
+                "generations" if self.state.generation >= cfg.generations else None
+            )
+            if ended:
                 # resuming a run that has already ended (re-running a study) changes nothing
-                log.info(
-                    "%s has already ended (%s); nothing to do",
-                    self.run_dir,
-                    self.stop_reason() or "generations",
-                )
+                log.info("%s has already ended (%s); nothing to do", self.run_dir, ended)
                 return self.score()
         loggers = _make_loggers(cfg, self.run_dir, self.state, self.sweep)
         evaluator = make_evaluator(
