@@ -15,7 +15,12 @@ Runs, in one process tree, and writes ``<out>/benchmarks.json`` and ``<out>/benc
 4. ``es_overhead``: :func:`morph_rl.es.es_overhead` of PEPG, OpenES and CMA-ES (2812
    parameters, population 128), mean seconds per ask + tell and its share of one generation of
    128 members evaluated by the ``local`` back-end at all cores (measured in 2);
-5. ``memory``: peak resident memory (``VmHWM``) of each local worker and Ray actor after the
+5. ``parallel_bound``: :mod:`bench_parallel_bound` (with 2 or more cores): ``serial`` against
+   an oracle split of the same population into two halves of equal total length on two
+   pinned processes, and the ``local`` back-end, in the same rounds: the most a perfect split
+   could give over ``serial`` with this batching on this machine, and how much two busy cores
+   slow each other;
+6. ``memory``: peak resident memory (``VmHWM``) of each local worker and Ray actor after the
    rounds of 2, of the one-core env benchmark's process and of this process (with PSS, which
    does not count pages shared with other processes).
 
@@ -43,6 +48,7 @@ from typing import Any
 
 import bench_env
 import bench_evaluators
+import bench_parallel_bound
 import numpy as np
 import torch
 from common import es_overhead_rows, machine_info, markdown_table, memory_kib, ratio_rounds
@@ -339,9 +345,18 @@ def format_markdown(report: dict[str, Any]) -> str:
             ),
             "",
         ]
+    bound = report.get("parallel_bound", {"error": "not measured"})
+    out += [
+        "## 5. What a perfect split would give: the bound on local over serial",
+        "",
+        f"Failed: {_error(bound)}"
+        if _error(bound)
+        else bench_parallel_bound.format_parallel_bound(bound),
+        "",
+    ]
     mem = report["memory"]
     out += [
-        "## 5. Peak memory per process",
+        "## 6. Peak memory per process",
         "",
         "Peak RSS is `VmHWM` from `/proc/<pid>/status` after the timed rounds; it counts pages "
         "shared with other processes (torch's, in forked workers), PSS (now) splits them.",
@@ -417,6 +432,18 @@ def main() -> None:
     ev_ok = _error(evaluators) is None
     scale = scaling(evaluators) if ev_ok else {}
     es = run_section("es_overhead", lambda: es_section(evaluators if ev_ok else {}, sizes), timings)
+    bound = {"error": "needs 2 usable cores"}
+    if local_cores() >= 2:
+        bound = run_section(
+            "parallel_bound",
+            lambda: bench_parallel_bound.run_parallel_bound(
+                members=sizes["members"],
+                seed=args.seed,
+                rounds=sizes["rounds"],
+                max_episode_steps=sizes["max_episode_steps"],
+            ),
+            timings,
+        )
     memory = memory_section(env if _error(env) is None else {}, evaluators if ev_ok else {})
     timings["total"] = time.perf_counter() - start
     machine["finished_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
@@ -433,6 +460,7 @@ def main() -> None:
         "evaluators": evaluators,
         "scaling": scale,
         "es_overhead": es,
+        "parallel_bound": bound,
         "memory": memory,
     }
     args.out.mkdir(parents=True, exist_ok=True)
@@ -442,7 +470,7 @@ def main() -> None:
     (args.out / "benchmarks.md").write_text(markdown + "\n")
     print(markdown)
     print(f"\nwrote {args.out / 'benchmarks.json'} and {args.out / 'benchmarks.md'}")
-    if any(_error(s) for s in (env, evaluators, es)):
+    if any(_error(s) for s in (env, evaluators, es)) or (local_cores() >= 2 and _error(bound)):
         sys.exit(1)
 
 
