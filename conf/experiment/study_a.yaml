@@ -7,7 +7,7 @@
 experiment_name: study_a
 generations: 100000
 max_env_steps: 60000000      # the budget of each run (at least 2 h on one core of this machine)
-stop_when_solved: true       # stop once the mean genome's 16-episode eval raw return >= 300
+stop_when_solved: true       # stop once an eval >= 300 holds over 100 episodes (eval.solved_check_episodes)
 tags: [study_a]
 es:
   population_size: 128

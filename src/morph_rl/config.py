@@ -108,6 +108,9 @@ class EvalConfig:
     episodes: int = 16
     seed: int = 20_190_101  # the fixed evaluation seeds derive from it
     best_ever: bool = True  # also evaluate the best-ever sampled genome
+    # with stop_when_solved: an evaluation >= 300 is confirmed over this many episodes of that
+    # genome (the seeds of `python -m morph_rl.evaluate`) before the run stops; 0: no check
+    solved_check_episodes: int = 100
 
 
 @dataclass
@@ -149,7 +152,7 @@ class TrainConfig:
         None  # stop once the run's wall time (over resumes) passes it
     )
     max_env_steps: int | None = None  # stop after the generation that reaches this many env steps
-    stop_when_solved: bool = False  # stop once the mean genome's eval raw return >= 300
+    stop_when_solved: bool = False  # stop once an evaluated genome's raw return >= 300 (see eval)
     augmentation: AugmentationConfig = field(default_factory=AugmentationConfig)
     env: EnvConfig = field(default_factory=EnvConfig)
     morphology: MorphologyConfig = field(default_factory=MorphologyConfig)
@@ -314,6 +317,10 @@ def validate(cfg: TrainConfig | DictConfig) -> Setup:
     )
     _require(cfg.eval.every >= 1, f"eval.every={cfg.eval.every} must be >= 1")
     _require(cfg.eval.episodes >= 1, f"eval.episodes={cfg.eval.episodes} must be >= 1")
+    _require(
+        cfg.eval.solved_check_episodes >= 0,
+        f"eval.solved_check_episodes={cfg.eval.solved_check_episodes} must be >= 0",
+    )
     _require(cfg.checkpoint.every >= 1, f"checkpoint.every={cfg.checkpoint.every} must be >= 1")
     _require(cfg.media.every >= 0, f"media.every={cfg.media.every} must be >= 0")
     _choice(cfg.logger.wandb.mode, "logger.wandb.mode", ("offline", "online", "disabled"))

@@ -20,16 +20,15 @@ import numpy as np
 from morph_rl.checkpoint import load_genome, load_run_config
 from morph_rl.config import validate
 from morph_rl.evaluation.backends import make_evaluator
+from morph_rl.evaluation.base import LONG_EVAL_SEED, SOLVED_RETURN, long_evaluation_seeds
 from morph_rl.training.media import record_episode, save_body_picture
-
-SOLVED = 300.0
 
 
 def evaluate_run(
     run_dir: str | Path,
     which: str = "best_eval",
     episodes: int = 100,
-    seed: int = 12345,
+    seed: int = LONG_EVAL_SEED,
     backend: str = "local",
     num_workers: int | None = None,
     out_dir: str | Path | None = None,
@@ -42,7 +41,7 @@ def evaluate_run(
     cfg = load_run_config(run_dir)
     setup = validate(cfg)
     genome, layout = load_genome(run_dir, which)
-    seeds = np.random.default_rng([seed]).integers(0, 2**31 - 1, size=episodes)
+    seeds = long_evaluation_seeds(episodes, seed)
     with make_evaluator(backend, setup.rollout, num_workers=num_workers) as evaluator:
         results = evaluator.evaluate(np.repeat(genome[None].numpy(), episodes, 0), seeds[:, None])
     raw, augmented = results.raw_returns[:, 0], results.returns[:, 0]
@@ -60,7 +59,7 @@ def evaluate_run(
         "return_mean": float(augmented.mean()),
         "return_std": float(augmented.std()),
         "fall_fraction": float(results.fell.mean()),
-        "solved": bool(raw.mean() >= SOLVED),
+        "solved": bool(raw.mean() >= SOLVED_RETURN),
         "body": body,
         "body_picture": str(
             save_body_picture(
@@ -82,7 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run_dir", help="a training run directory (with checkpoints/last.pt)")
     parser.add_argument("--genome", default="best_eval", choices=["best_eval", "mean", "best_ever"])
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=12345, help="seed of the episode seeds")
+    parser.add_argument(
+        "--seed", type=int, default=LONG_EVAL_SEED, help="seed of the episode seeds"
+    )
     parser.add_argument("--backend", default="local", choices=["serial", "local", "ray"])
     parser.add_argument("--num-workers", type=int, default=None)
     parser.add_argument("--out", default=None, help="output folder (default: <run>/evaluation)")
@@ -107,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{s['augmentation']} / {s['genome']} genome over {s['episodes']} episodes")
     print(f"  raw return       {s['raw_return_mean']:8.1f} +/- {s['raw_return_std']:.1f}")
     print(f"  augmented return {s['return_mean']:8.1f} +/- {s['return_std']:.1f}")
-    print(f"  solved (raw mean >= {SOLVED:.0f}): {'yes' if s['solved'] else 'no'}")
+    print(f"  solved (raw mean >= {SOLVED_RETURN:.0f}): {'yes' if s['solved'] else 'no'}")
     print(
         f"  body picture: {s['body_picture']}"
         + (f"\n  video: {s['video']}" if "video" in s else "")

@@ -32,7 +32,28 @@ from morph_rl.evaluation.rollout import (
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Evaluator", "RolloutWorker", "assemble", "chunk_queue", "retry_chunk", "split_rows"]
+__all__ = [
+    "LONG_EVAL_SEED",
+    "SOLVED_RETURN",
+    "Evaluator",
+    "RolloutWorker",
+    "assemble",
+    "chunk_queue",
+    "long_evaluation_seeds",
+    "retry_chunk",
+    "split_rows",
+]
+
+#: BipedalWalker counts as solved at a mean raw return of 300 (gymnasium's reward threshold).
+SOLVED_RETURN = 300.0
+#: Seed of the long evaluation's episode seeds (``morph_rl.evaluate`` and the solved check).
+LONG_EVAL_SEED = 12345
+
+
+def long_evaluation_seeds(episodes: int, seed: int = LONG_EVAL_SEED) -> np.ndarray:
+    """The ``(episodes,)`` episode seeds of a long evaluation: the same for every run, so that
+    a run's solved check and a later ``python -m morph_rl.evaluate`` score the same episodes."""
+    return np.random.default_rng([seed]).integers(0, 2**31 - 1, size=episodes)
 
 
 class Evaluator(abc.ABC):

@@ -35,7 +35,7 @@ from morph_rl.checkpoint import (
 from morph_rl.config import Setup, validate
 from morph_rl.es import Strategy, make_strategy
 from morph_rl.evaluation.backends import make_evaluator
-from morph_rl.evaluation.base import Evaluator
+from morph_rl.evaluation.base import SOLVED_RETURN, Evaluator, long_evaluation_seeds
 from morph_rl.training import metrics as M
 from morph_rl.training.loggers import (
     METRICS_JSONL,
@@ -75,6 +75,7 @@ class TrainState:
     best_eval: dict[str, Any] | None = None  # genome, raw_return_mean, generation
     wandb_run_id: str | None = None
     history: list[float] = field(default_factory=list)  # eval raw return of the mean genome
+    solved: dict[str, Any] | None = None  # generation, which, episodes, raw_return_mean
 
 
 def episode_seeds(seed: int, generation: int, strategy: Strategy, episodes: int) -> np.ndarray:
@@ -259,7 +260,65 @@ class Trainer:
                     "which": name,
                 }
         self.state.history.append(metrics["eval/mean/raw_return_mean"])
+        if self.cfg.stop_when_solved:
+            scores = {name: metrics[f"eval/{name}/raw_return_mean"] for name in candidates}
+            metrics.update(self.check_solved(evaluator, candidates, scores))
         metrics["eval/best_score"] = self.state.best_eval["raw_return_mean"]
+        return metrics
+
+    def check_solved(
+        self,
+        evaluator: Evaluator,
+        candidates: dict[str, torch.Tensor],
+        scores: dict[str, float],
+    ) -> dict[str, float]:
+        """Whether this evaluation solved the task: its top genome scored >= 300 on the eval
+        seeds and then, over ``eval.solved_check_episodes`` episodes on the seeds of
+        ``python -m morph_rl.evaluate``, still >= 300 (without a check, the eval decides).
+
+        A genome that passes is recorded in ``state.solved`` and becomes ``best_eval``, so the
+        run's long evaluation afterwards scores the genome that stopped it. Returns the check's
+        metrics (none when no genome reached 300).
+        """
+        finite = {name: score for name, score in scores.items() if math.isfinite(score)}
+        if not finite or max(finite.values()) < SOLVED_RETURN:
+            return {}
+        name = max(finite, key=finite.get)
+        genome = candidates[name]
+        episodes = self.cfg.eval.solved_check_episodes
+        metrics = {}
+        score = finite[name]
+        if episodes:
+            seeds = long_evaluation_seeds(episodes)
+            genomes = np.repeat(genome[None].numpy(), episodes, 0)
+            results = evaluator.evaluate(genomes, seeds[:, None])
+            raw = results.raw_returns[:, 0]
+            score = float(raw.mean())
+            metrics = {
+                "eval/solved_check/raw_return_mean": score,
+                "eval/solved_check/raw_return_std": float(raw.std()),
+                "eval/solved_check/fall_fraction": float(results.fell.mean()),
+            }
+        log.info(
+            "generation %d: %s genome scored %.1f on the eval seeds; %s",
+            self.state.generation,
+            name,
+            finite[name],
+            f"{score:.1f} over {episodes} episodes" if episodes else "no check",
+        )
+        if score >= SOLVED_RETURN:
+            self.state.solved = {
+                "generation": self.state.generation,
+                "which": name,
+                "episodes": episodes or len(self.eval_seeds),
+                "raw_return_mean": score,
+            }
+            self.state.best_eval = {
+                "genome": genome.clone(),
+                "raw_return_mean": finite[name],
+                "generation": self.state.generation,
+                "which": name,
+            }
         return metrics
 
     def media(self, loggers: Loggers, tag: str) -> None:
@@ -284,7 +343,7 @@ class Trainer:
     def stop_reason(self) -> str | None:
         """Why the run should stop now (``None``: go on): one of its budgets is spent."""
         cfg, state = self.cfg, self.state
-        if cfg.stop_when_solved and state.history and state.history[-1] >= 300:
+        if cfg.stop_when_solved and state.solved is not None:
             return "solved"
         # the run's own training time, summed over resumes: a resumed run keeps its budget
         if cfg.time_limit_minutes and state.wall_time > 60 * cfg.time_limit_minutes:
@@ -379,6 +438,7 @@ class Trainer:
             best_eval_raw_return=None if best is None else best["raw_return_mean"],
             best_eval_generation=None if best is None else best["generation"],
             score=self.score(),
+            solved=self.state.solved,
             **extra,
         )
 
