@@ -25,7 +25,6 @@ machine is shared) and the median over rounds is reported.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
@@ -34,7 +33,14 @@ from typing import Any
 
 import numpy as np
 import torch
-from common import markdown_table, memory_kib, plain_loop, ratio_rounds, sample_population
+from common import (
+    markdown_table,
+    memory_kib,
+    plain_loop,
+    population_parser,
+    ratio_rounds,
+    sample_population,
+)
 from gymnasium.envs.box2d.bipedal_walker import BipedalWalker
 
 from morph_rl.envs.walker import EvolvableBipedalWalker
@@ -188,14 +194,7 @@ def format_env(result: dict[str, Any]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--members", type=int, default=64)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument(
-        "--max-episode-steps", type=int, default=None, help="time limit (default: stock 1600)"
-    )
-    parser.add_argument("--json", type=str, default=None)
+    parser = population_parser(__doc__.split("\n")[0], members=64)
     args = parser.parse_args()
 
     result = run_pinned(

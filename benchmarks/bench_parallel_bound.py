@@ -27,14 +27,13 @@ round, the median over rounds is reported.
 
 from __future__ import annotations
 
-import argparse
 import json
 import multiprocessing as mp
 import os
 from typing import Any
 
 import numpy as np
-from common import backend_path, machine_info, markdown_table, sample_population
+from common import backend_path, machine_info, markdown_table, population_parser, sample_population
 
 from morph_rl.evaluation.backends import make_evaluator
 from morph_rl.evaluation.rollout import RolloutConfig
@@ -224,14 +223,7 @@ def format_parallel_bound(result: dict[str, Any]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--members", type=int, default=128)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument(
-        "--max-episode-steps", type=int, default=None, help="time limit (default: stock 1600)"
-    )
-    parser.add_argument("--json", type=str, default=None)
+    parser = population_parser(__doc__.split("\n")[0], members=128)
     args = parser.parse_args()
     if args.members < 2 or args.rounds < 1:
         parser.error(f"--members {args.members} must be >= 2 and --rounds {args.rounds} >= 1")

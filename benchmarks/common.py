@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import shlex
@@ -295,6 +296,20 @@ def machine_info() -> dict[str, Any]:
         # tracked files with uncommitted changes: the commit alone does not say what ran
         "git_modified_files": None if status is None else [ln[3:] for ln in status.splitlines()],
     }
+
+
+def population_parser(description: str, members: int) -> argparse.ArgumentParser:
+    """The command line the population benchmarks share: ``--members``, ``--seed``,
+    ``--rounds``, ``--max-episode-steps`` and ``--json``."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--members", type=int, default=members)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--max-episode-steps", type=int, default=None, help="time limit (default: stock 1600)"
+    )
+    parser.add_argument("--json", type=str, default=None)
+    return parser
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
