@@ -237,3 +237,38 @@ def test_a_run_ending_with_an_evaluation_only_row_keeps_its_last_body(clean_swee
     assert body["leg1_top_w"] == pytest.approx(rows[-1]["body/mean/leg1_top_w"])
     assert body["asymmetry"] == pytest.approx(rows[-1]["body/mean/asymmetry"])
     assert run.metrics.last_finite("eval/mean/raw_return_mean")[1] == 123.0
+
+
+def test_runs_stopped_as_solved_get_their_check_reported(clean_sweep, tmp_path):
+    import shutil
+
+    sweep = tmp_path / "sweep"
+    shutil.copytree(clean_sweep.path, sweep)
+    job = "0"  # one of the two free runs
+    rows = _rows(sweep / job)
+    stopped = rows[19]  # the generation whose check passed
+    summary_path = sweep / job / "summary.json"
+    summary = json.loads(summary_path.read_text())
+    solved = {"generation": stopped["generation"], "which": "mean", "episodes": 100}
+    summary["solved"] = solved | {"raw_return_mean": 312.5}
+    summary_path.write_text(json.dumps(summary))
+
+    out = tmp_path / "report"
+    assert main([str(sweep), "--out", str(out), "-q"]) == 0
+    report = json.loads((out / "summary.json").read_text())
+    check = report["groups"]["free"]["confirmed_solved"]
+    assert check["n_reached"] == 1 and check["n_runs"] == 2 and check["episodes"] == [100]
+    assert check["generations"]["mean"] == stopped["generation"]
+    assert check["env_steps"]["mean"] == stopped["train/env_steps"]
+    assert check["wall_minutes"]["mean"] == pytest.approx(stopped["time/wall"] / 60)
+    assert check["raw_return_mean"]["mean"] == 312.5
+    assert report["groups"]["symmetric"]["confirmed_solved"]["n_reached"] == 0
+    section = (out / "summary.md").read_text().split("## Stopped as solved")[1].split("##")[0]
+    row = next(line for line in section.splitlines() if line.startswith("| free |"))
+    assert "1/2" in row and "312.5 (100 episodes)" in row
+
+
+def test_no_stopped_as_solved_section_without_such_runs(report):
+    _, summary, markdown = report
+    assert "## Stopped as solved" not in markdown
+    assert all(g["confirmed_solved"]["n_reached"] == 0 for g in summary["groups"].values())

@@ -75,15 +75,37 @@ def first_above(run: Run, threshold: float) -> tuple[float, float, float]:
     ``threshold``, or NaNs. Wall seconds are the run's training time (``time/wall``)."""
     raw = run.metrics.get(EVAL_RAW)
     hits = np.flatnonzero(np.isfinite(raw) & (raw > threshold))
-    if hits.size == 0:
-        return math.nan, math.nan, math.nan
-    i = hits[0]
+    return _progress_at(run, hits[0]) if hits.size else (math.nan, math.nan, math.nan)
+
+
+def _progress_at(run: Run, row: int) -> tuple[float, float, float]:
+    """``(generation, env_steps, wall seconds)`` of a metrics row."""
     wall = run.metrics.get("time/wall")
     return (
-        float(run.metrics.get("generation")[i]),
-        float(run.metrics.get("train/env_steps")[i]),
-        float(wall[i]) if len(wall) else math.nan,
+        float(run.metrics.get("generation")[row]),
+        float(run.metrics.get("train/env_steps")[row]),
+        float(wall[row]) if len(wall) else math.nan,
     )
+
+
+def confirmed_solved(run: Run) -> dict[str, float]:
+    """The solved check that stopped the run (``summary.json``'s ``solved``, written with
+    ``stop_when_solved``): ``generation``, ``env_steps`` and ``wall_seconds`` at it, the check's
+    ``raw_return_mean`` and ``episodes``; NaNs when the run was not stopped as solved."""
+    solved = (run.summary or {}).get("solved") or {}
+    rows = np.flatnonzero(run.metrics.get("generation") == solved.get("generation", math.nan))
+    if not solved or rows.size == 0:
+        return dict.fromkeys(
+            ("generation", "env_steps", "wall_seconds", "raw_return_mean", "episodes"), math.nan
+        )
+    generation, env_steps, wall = _progress_at(run, rows[0])
+    return {
+        "generation": generation,
+        "env_steps": env_steps,
+        "wall_seconds": wall,
+        "raw_return_mean": float(solved["raw_return_mean"]),
+        "episodes": float(solved["episodes"]),
+    }
 
 
 def eval_raw_at(run: Run, env_steps: float) -> float:
@@ -168,6 +190,7 @@ def run_summary(run: Run, threshold: float = SOLVED_THRESHOLD) -> dict[str, Any]
         "solved_generation": solved_gen,
         "solved_env_steps": solved_steps,
         "solved_wall_seconds": solved_wall,
+        "confirmed_solved": confirmed_solved(run),
         "body": final_body(run),
         "original_body": run.original_body,
         "evolution_speed_first_tenth": first,
@@ -228,6 +251,7 @@ def summarize(
                 "env_steps": _stats([r["solved_env_steps"] for r in rows]),
                 "wall_minutes": _stats([r["solved_wall_seconds"] / 60 for r in rows]),
             },
+            "confirmed_solved": _confirmed_stats([r["confirmed_solved"] for r in rows]),
             "body": body,
             "evolution_speed": {
                 "first_tenth": _stats([r["evolution_speed_first_tenth"] for r in rows]),
@@ -325,6 +349,56 @@ def format_mean_std(stats: Mapping[str, Any], fmt: str = ".1f", unit: str = "") 
     if stats["n"] > 1:
         text += f" ± {number(stats['std'])}"
     return text + unit
+
+
+def _confirmed_stats(checks: Sequence[Mapping[str, float]]) -> dict[str, Any]:
+    """A group's runs stopped as solved: how many, and the stats of their checks."""
+    reached = [c for c in checks if math.isfinite(c["generation"])]
+    return {
+        "n_reached": len(reached),
+        "n_runs": len(checks),
+        "generations": _stats([c["generation"] for c in checks]),
+        "env_steps": _stats([c["env_steps"] for c in checks]),
+        "wall_minutes": _stats([c["wall_seconds"] / 60 for c in checks]),
+        "raw_return_mean": _stats([c["raw_return_mean"] for c in checks]),
+        "episodes": sorted({int(c["episodes"]) for c in reached}),
+    }
+
+
+def _confirmed_lines(summary: Mapping[str, Any]) -> list[str]:
+    """The table of runs that ``stop_when_solved`` stopped, when there are any."""
+    groups = summary["groups"]
+    if not any(g["confirmed_solved"]["n_reached"] for g in groups.values()):
+        return []
+    rows = []
+    for label, g in groups.items():
+        c = g["confirmed_solved"]
+        rows.append(
+            [
+                label,
+                f"{c['n_reached']}/{c['n_runs']}",
+                _format_solved(c, "generations"),
+                _format_solved(c, "env_steps"),
+                _format_solved(c, "wall_minutes"),
+                "—"
+                if not c["n_reached"]
+                else f"{format_mean_std(c['raw_return_mean'])} "
+                f"({', '.join(map(str, c['episodes']))} episodes)",
+            ]
+        )
+    header = [
+        "augmentation",
+        "stopped as solved",
+        "generation",
+        "env steps",
+        "training time",
+        "check raw return",
+    ]
+    note = (
+        "`stop_when_solved`: the first evaluation whose top genome scored >= 300 on the eval "
+        "seeds and again over the check's episodes (the seeds of `python -m morph_rl.evaluate`)."
+    )
+    return ["## Stopped as solved", "", *_table(header, rows), "", note, ""]
 
 
 def _format_solved(solved: Mapping[str, Any], key: str) -> str:
@@ -489,6 +563,7 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
     )
 
     lines += [""]
+    lines += _confirmed_lines(summary)
     lines += _learning_speed_lines(summary)
     lines += _long_eval_lines(summary)
     lines += ["## Final bodies (distribution mean, last row)", ""]
