@@ -17,7 +17,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 from morph_rl.augmentations import Augmentation
-from morph_rl.envs import MAX_EPISODE_STEPS
+from morph_rl.envs import MAX_EPISODE_STEPS, SOLVED_RETURN
 from morph_rl.es import ParamGroup, available_strategies
 from morph_rl.evaluation.rollout import RewardShaping, RolloutConfig
 from morph_rl.genome import GenomeLayout
@@ -99,7 +99,7 @@ class EvaluatorConfig:
 class ShapingConfig:
     fall_penalty: float | None = 0.0  # the fitness sees this instead of -100 (None: -100)
     solved_bonus: float = 100.0
-    solved_threshold: float = 300.0
+    solved_threshold: float = SOLVED_RETURN
 
 
 @dataclass

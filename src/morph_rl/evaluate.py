@@ -19,8 +19,9 @@ import numpy as np
 
 from morph_rl.checkpoint import load_genome, load_run_config
 from morph_rl.config import validate
+from morph_rl.envs import SOLVED_RETURN
 from morph_rl.evaluation.backends import make_evaluator
-from morph_rl.evaluation.base import LONG_EVAL_SEED, SOLVED_RETURN, long_evaluation_seeds
+from morph_rl.evaluation.base import LONG_EVAL_SEED, long_evaluation_seeds
 from morph_rl.training.media import record_episode, save_body_picture
 
 

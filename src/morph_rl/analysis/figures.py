@@ -24,6 +24,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from morph_rl.analysis.runs import Run, RunGroup, group_runs, nanmean, nanstd
+from morph_rl.envs import SOLVED_RETURN
 from morph_rl.morphology import (
     LEG_NAMES,
     STOCK_LEG_AREA,
@@ -43,7 +44,7 @@ AUGMENTATION_COLORS: dict[str, str] = {
 #: Colours for any other augmentation, picked by a stable hash of its name.
 _OTHER_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#393b79", "#843c39")
 _LINESTYLES = ("-", "--", "-.", ":")
-SOLVED_THRESHOLD = 300.0
+SOLVED_THRESHOLD = SOLVED_RETURN
 #: The evolution-speed curve's colour (the return curve takes the augmentation's colour).
 SPEED_COLOR = "#333333"
 

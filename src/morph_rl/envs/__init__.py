@@ -12,6 +12,8 @@ ENV_IDS = {
 }
 #: The stock episode limits of BipedalWalker-v3 and BipedalWalkerHardcore-v3.
 MAX_EPISODE_STEPS = {"bipedal": 1600, "hardcore": 2000}
+#: Both walkers count as solved at a mean raw return of 300 (gymnasium's reward threshold).
+SOLVED_RETURN = 300.0
 
 
 def _register() -> None:
@@ -23,10 +25,10 @@ def _register() -> None:
             entry_point="morph_rl.envs.walker:EvolvableBipedalWalker",
             kwargs={"hardcore": terrain == "hardcore"},
             max_episode_steps=MAX_EPISODE_STEPS[terrain],
-            reward_threshold=300,
+            reward_threshold=SOLVED_RETURN,
         )
 
 
 _register()
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "EvolvableBipedalWalker"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "SOLVED_RETURN", "EvolvableBipedalWalker"]

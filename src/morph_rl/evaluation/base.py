@@ -34,7 +34,6 @@ log = logging.getLogger(__name__)
 
 __all__ = [
     "LONG_EVAL_SEED",
-    "SOLVED_RETURN",
     "Evaluator",
     "RolloutWorker",
     "assemble",
@@ -44,8 +43,6 @@ __all__ = [
     "split_rows",
 ]
 
-#: BipedalWalker counts as solved at a mean raw return of 300 (gymnasium's reward threshold).
-SOLVED_RETURN = 300.0
 #: Seed of the long evaluation's episode seeds (``morph_rl.evaluate`` and the solved check).
 LONG_EVAL_SEED = 12345
 

@@ -17,6 +17,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase
 
 from morph_rl.augmentations import Augmentation
+from morph_rl.envs import SOLVED_RETURN
 from morph_rl.envs.population import make_population_env
 from morph_rl.genome import GenomeLayout
 from morph_rl.policy import make_population_policy
@@ -40,7 +41,7 @@ class RewardShaping:
 
     fall_penalty: float | None = 0.0
     solved_bonus: float = 100.0
-    solved_threshold: float = 300.0
+    solved_threshold: float = SOLVED_RETURN
 
 
 NO_SHAPING = RewardShaping(fall_penalty=None, solved_bonus=0.0)

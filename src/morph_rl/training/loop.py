@@ -33,9 +33,10 @@ from morph_rl.checkpoint import (
     save_checkpoint,
 )
 from morph_rl.config import Setup, validate
+from morph_rl.envs import SOLVED_RETURN
 from morph_rl.es import Strategy, make_strategy
 from morph_rl.evaluation.backends import make_evaluator
-from morph_rl.evaluation.base import SOLVED_RETURN, Evaluator, long_evaluation_seeds
+from morph_rl.evaluation.base import Evaluator, long_evaluation_seeds
 from morph_rl.training import metrics as M
 from morph_rl.training.loggers import (
     METRICS_JSONL,
