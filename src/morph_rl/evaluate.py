@@ -15,13 +15,11 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from morph_rl.checkpoint import load_genome, load_run_config
 from morph_rl.config import validate
 from morph_rl.envs import SOLVED_RETURN
 from morph_rl.evaluation.backends import make_evaluator
-from morph_rl.evaluation.base import LONG_EVAL_SEED, long_evaluation_seeds
+from morph_rl.evaluation.base import LONG_EVAL_SEED, evaluate_one_genome, long_evaluation_seeds
 from morph_rl.training.media import record_episode, save_body_picture
 
 
@@ -44,7 +42,7 @@ def evaluate_run(
     genome, layout = load_genome(run_dir, which)
     seeds = long_evaluation_seeds(episodes, seed)
     with make_evaluator(backend, setup.rollout, num_workers=num_workers) as evaluator:
-        results = evaluator.evaluate(np.repeat(genome[None].numpy(), episodes, 0), seeds[:, None])
+        results = evaluate_one_genome(evaluator, genome.numpy(), seeds)
     raw, augmented = results.raw_returns[:, 0], results.returns[:, 0]
     spec = layout.morphology
     body = spec.full_body(layout.body(genome))

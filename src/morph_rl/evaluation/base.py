@@ -38,6 +38,7 @@ __all__ = [
     "RolloutWorker",
     "assemble",
     "chunk_queue",
+    "evaluate_one_genome",
     "long_evaluation_seeds",
     "retry_chunk",
     "split_rows",
@@ -51,6 +52,15 @@ def long_evaluation_seeds(episodes: int, seed: int = LONG_EVAL_SEED) -> np.ndarr
     """The ``(episodes,)`` episode seeds of a long evaluation: the same for every run, so that
     a run's solved check and a later ``python -m morph_rl.evaluate`` score the same episodes."""
     return np.random.default_rng([seed]).integers(0, 2**31 - 1, size=episodes)
+
+
+def evaluate_one_genome(
+    evaluator: Evaluator, genome: torch.Tensor | np.ndarray, seeds: np.ndarray
+) -> EpisodeResults:
+    """One genome over the episodes ``seeds`` (``(E,)``): ``(E, 1)`` results, one row per
+    episode, spread over the evaluator's workers like a population."""
+    genomes = np.repeat(np.asarray(genome)[None], len(seeds), 0)
+    return evaluator.evaluate(genomes, np.asarray(seeds)[:, None])
 
 
 class Evaluator(abc.ABC):

@@ -36,7 +36,7 @@ from morph_rl.config import Setup, validate
 from morph_rl.envs import SOLVED_RETURN
 from morph_rl.es import Strategy, make_strategy
 from morph_rl.evaluation.backends import make_evaluator
-from morph_rl.evaluation.base import Evaluator, long_evaluation_seeds
+from morph_rl.evaluation.base import Evaluator, evaluate_one_genome, long_evaluation_seeds
 from morph_rl.training import metrics as M
 from morph_rl.training.loggers import (
     METRICS_JSONL,
@@ -290,9 +290,9 @@ class Trainer:
         metrics = {}
         score = finite[name]
         if episodes:
-            seeds = long_evaluation_seeds(episodes)
-            genomes = np.repeat(genome[None].numpy(), episodes, 0)
-            results = evaluator.evaluate(genomes, seeds[:, None])
+            results = evaluate_one_genome(
+                evaluator, genome.numpy(), long_evaluation_seeds(episodes)
+            )
             raw = results.raw_returns[:, 0]
             score = float(raw.mean())
             metrics = {
