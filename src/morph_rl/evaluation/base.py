@@ -14,7 +14,6 @@ import logging
 import os
 import pickle
 from collections import OrderedDict, deque
-from dataclasses import fields
 from types import TracebackType
 
 import numpy as np
@@ -192,8 +191,7 @@ def assemble(
     """Put each chunk's results (``parts[k]`` for ``rows[k]``) back into one ``(P, E)`` result."""
     out = EpisodeResults.empty(num_members, episodes)
     for k, part in parts.items():
-        for f in fields(EpisodeResults):
-            getattr(out, f.name)[rows[k]] = getattr(part, f.name)
+        out.put(rows[k], part)
     return out
 
 

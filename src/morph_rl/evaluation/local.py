@@ -29,7 +29,7 @@ import signal
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any, Literal
 
@@ -254,8 +254,7 @@ class LocalEvaluator(Evaluator):
 
         def on_result(result: tuple[EpisodeResults, np.ndarray]) -> None:
             part, ran = result
-            for f in fields(EpisodeResults):
-                getattr(out, f.name)[ran] = getattr(part, f.name)[ran]
+            out.put(ran, part, ran)
             done[ran.reshape(-1)] = True
 
         todo = np.arange(seeds.size)

@@ -103,6 +103,12 @@ class EpisodeResults:
         """The results of a slice of members."""
         return EpisodeResults(**{name: value[rows] for name, value in vars(self).items()})
 
+    def put(self, where, part: EpisodeResults, source=slice(None)) -> None:
+        """Write ``part``'s entries at ``source`` (default: all of them) into this result's
+        entries at ``where`` (an index, slice or mask of the ``(members, episodes)`` arrays)."""
+        for name, value in vars(self).items():
+            value[where] = getattr(part, name)[source]
+
     def member_means(self) -> dict[str, np.ndarray]:
         """Mean over each member's episodes (NaN for a member with a failed episode)."""
         nan = np.where(self.failed, np.nan, 0.0)
