@@ -262,7 +262,17 @@ class LocalEvaluator(Evaluator):
             self._round += 1
             task = (gen, self._round)
             self._counter.value = 0  # no worker is claiming: every earlier round has ended
-            slots = self._slots(todo.size)
+            # every worker of the round gets the same message: the whole population
+            message = (
+                "eval",
+                task,
+                self._config_blob,
+                genomes,
+                seeds,
+                shaping,
+                todo,
+                self._slots(todo.size),
+            )
             while True:
                 unclaimed = self._counter.value < todo.size
                 for i in range(self._num_workers):
@@ -270,16 +280,6 @@ class LocalEvaluator(Evaluator):
                     if not unclaimed or not w.ready or w.task is not None:
                         continue
                     w.task, w.dispatched_at = task, time.monotonic()
-                    message = (
-                        "eval",
-                        task,
-                        self._config_blob,
-                        genomes,
-                        seeds,
-                        shaping,
-                        todo,
-                        slots,
-                    )
                     try:
                         w.conn.send(message)
                     except OSError:
