@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 from morph_rl.analysis import (
-    SOLVED_THRESHOLD,
     Run,
     SkippedRun,
     load_runs,
@@ -32,6 +31,7 @@ from morph_rl.analysis import (
     summary_markdown,
     write_summary,
 )
+from morph_rl.envs import SOLVED_RETURN
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +65,7 @@ def write_report(
     paths: Sequence[str | Path],
     out_dir: str | Path | None = None,
     *,
-    solved: float = SOLVED_THRESHOLD,
+    solved: float = SOLVED_RETURN,
 ) -> Report:
     """Load every run under ``paths`` and write the figures and the summary into ``out_dir``.
 
@@ -113,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--solved",
         type=float,
-        default=SOLVED_THRESHOLD,
+        default=SOLVED_RETURN,
         help="raw evaluation return that counts as solved (default: %(default)s)",
     )
     parser.add_argument("-q", "--quiet", action="store_true", help="print only where it wrote")

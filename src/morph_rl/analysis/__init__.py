@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from morph_rl.analysis.figures import (
     AUGMENTATION_COLORS,
-    SOLVED_THRESHOLD,
     aggregate,
     augmentation_color,
     body_extent,
@@ -43,7 +42,6 @@ from morph_rl.analysis.summary import (
 
 __all__ = [
     "AUGMENTATION_COLORS",
-    "SOLVED_THRESHOLD",
     "Metrics",
     "Run",
     "RunGroup",

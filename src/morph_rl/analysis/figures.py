@@ -44,7 +44,6 @@ AUGMENTATION_COLORS: dict[str, str] = {
 #: Colours for any other augmentation, picked by a stable hash of its name.
 _OTHER_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#393b79", "#843c39")
 _LINESTYLES = ("-", "--", "-.", ":")
-SOLVED_THRESHOLD = SOLVED_RETURN
 #: The evolution-speed curve's colour (the return curve takes the augmentation's colour).
 SPEED_COLOR = "#333333"
 
@@ -385,7 +384,7 @@ EVAL_AUG = "eval/mean/return_mean"
 
 
 def plot_training_curves(
-    runs: Sequence[Run], path: str | Path | None = None, *, solved: float = SOLVED_THRESHOLD
+    runs: Sequence[Run], path: str | Path | None = None, *, solved: float = SOLVED_RETURN
 ) -> Figure:
     """Figure 5: evaluation return of the distribution mean over training, per augmentation.
 

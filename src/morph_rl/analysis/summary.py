@@ -27,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from morph_rl.analysis.figures import EVAL_AUG, EVAL_RAW, SOLVED_THRESHOLD
+from morph_rl.analysis.figures import EVAL_AUG, EVAL_RAW
 from morph_rl.analysis.runs import Run, SkippedRun, group_runs, nanmean
+from morph_rl.envs import SOLVED_RETURN
 from morph_rl.morphology import (
     LEG_SIZE_NAMES,
     STOCK_LEG_AREA,
@@ -41,7 +42,7 @@ from morph_rl.morphology import (
 
 EVAL_BEST_RAW = "eval/best/raw_return_mean"
 #: Eval raw returns whose first crossing the learning-speed table reports (300: solved).
-RETURN_THRESHOLDS = (0.0, 100.0, 200.0, SOLVED_THRESHOLD)
+RETURN_THRESHOLDS = (0.0, 100.0, 200.0, SOLVED_RETURN)
 #: Fractions of the shortest run's env steps at which the learning curves are compared.
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)
 #: Derived body quantities of the table: key, label, stock value.
@@ -63,7 +64,7 @@ def _stats(values: Sequence[float]) -> dict[str, Any]:
     }
 
 
-def first_solved(run: Run, threshold: float = SOLVED_THRESHOLD) -> tuple[float, float]:
+def first_solved(run: Run, threshold: float = SOLVED_RETURN) -> tuple[float, float]:
     """``(generation, env_steps)`` of the first evaluation with raw return above ``threshold``,
     or ``(nan, nan)``."""
     generation, steps, _ = first_above(run, threshold)
@@ -164,7 +165,7 @@ def final_body(run: Run) -> dict[str, float]:
     return out
 
 
-def run_summary(run: Run, threshold: float = SOLVED_THRESHOLD) -> dict[str, Any]:
+def run_summary(run: Run, threshold: float = SOLVED_RETURN) -> dict[str, Any]:
     """One run's final numbers (see the module docstring for what "final" means)."""
     idx, raw = run.metrics.last_finite(EVAL_RAW)
     gens = run.metrics.get("generation")
@@ -204,7 +205,7 @@ def run_summary(run: Run, threshold: float = SOLVED_THRESHOLD) -> dict[str, Any]
 def summarize(
     runs: Sequence[Run],
     skipped: Sequence[SkippedRun] = (),
-    threshold: float = SOLVED_THRESHOLD,
+    threshold: float = SOLVED_RETURN,
 ) -> dict[str, Any]:
     """Per-run and per-augmentation-group numbers of a report, as plain data (JSON-ready once
     NaN is replaced, see :func:`to_jsonable`)."""
