@@ -7,6 +7,7 @@ A run directory, as training writes it (``outputs/<experiment>/<date_time>/``)::
     metrics.csv                 METRICS_CSV: the same rows
     summary.json                SUMMARY: status, generations, best eval score
     checkpoints/last.pt         CHECKPOINT
+    checkpoints/previous.pt     PREVIOUS_CHECKPOINT: the one before (a torn last.pt falls back)
     media/                      MEDIA_DIR: body pictures, episode videos
     evaluation/evaluation.json  EVALUATION: ``python -m morph_rl.evaluate``'s numbers
     .hydra/config.yaml          HYDRA_CONFIG: Hydra's own (unresolved) copy of the config
@@ -29,11 +30,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 CONFIG = "config.yaml"
 METRICS_JSONL = "metrics.jsonl"
 METRICS_CSV = "metrics.csv"
 SUMMARY = "summary.json"
 CHECKPOINT = "checkpoints/last.pt"
+#: The checkpoint before the last one: what a resume falls back to when the last cannot be read.
+PREVIOUS_CHECKPOINT = "checkpoints/previous.pt"
 MEDIA_DIR = "media"
 EVALUATION_DIR = "evaluation"
 EVALUATION = f"{EVALUATION_DIR}/evaluation.json"
@@ -120,11 +125,27 @@ def truncate_jsonl(path: str | Path, last_generation: int) -> None:
     tmp.replace(path)
 
 
+def to_jsonable(value: Any) -> Any:
+    """Replace NaN / inf by ``None`` (JSON's "no value"), paths by strings and numpy or torch
+    scalars by Python numbers, recursively: what strict JSON can hold."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, np.generic) or getattr(value, "ndim", None) == 0:
+        return to_jsonable(value.item())  # a numpy scalar or a 0-d array or tensor
+    return value
+
+
 def write_json(path: str | Path, content: Mapping[str, Any]) -> Path:
-    """Write ``content`` as indented JSON through a temporary file, so that a reader never sees
-    half a file; numpy and torch scalars are written as floats."""
+    """Write ``content`` as indented, strict JSON (:func:`to_jsonable`: NaN and inf become
+    ``null``) through a temporary file, so that a reader never sees half a file."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(content, indent=2, default=float))
+    tmp.write_text(json.dumps(to_jsonable(content), indent=2, allow_nan=False))
     tmp.replace(path)
     return path

@@ -39,6 +39,7 @@ from morph_rl.morphology import (
     leg_area,
     shorter_leg_height,
 )
+from morph_rl.run_files import to_jsonable
 from morph_rl.task import SOLVED_RETURN
 
 EVAL_BEST_RAW = "eval/best/raw_return_mean"
@@ -313,21 +314,6 @@ def _group_long_eval(evals: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 
 # -- formatting -----------------------------------------------------------------------------------
-def to_jsonable(value: Any) -> Any:
-    """Replace NaN / inf by ``None`` and paths by strings, recursively (strict JSON)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, Mapping):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, np.generic):
-        return to_jsonable(value.item())
-    return value
-
-
 def format_steps(steps: float) -> str:
     """``12345678 -> '12.3M'``."""
     if not math.isfinite(steps):
