@@ -5,20 +5,34 @@ strategy's state dict), ``state`` (the training loop's
 :class:`~morph_rl.training.state.TrainState`), ``genomes`` (``mean``, ``best_ever``,
 ``best_eval``: plain genomes, as the env runs them) and ``rng`` (torch's and numpy's global
 generator states).
+
+Each write keeps the checkpoint before it as ``checkpoints/previous.pt``; a ``last.pt`` that
+cannot be read (a torn write, a full disk) is reported by name and the previous one is read
+instead, so such a run resumes one checkpoint earlier rather than being lost.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 from typing import Any, Literal
 
 import torch
 
-from morph_rl.run_files import CHECKPOINT
+from morph_rl.run_files import CHECKPOINT, PREVIOUS_CHECKPOINT
+
+log = logging.getLogger(__name__)
+
+#: The keys every checkpoint holds.
+CHECKPOINT_KEYS = ("version", "strategy", "state", "genomes", "rng")
 
 GenomeChoice = Literal["mean", "best_ever", "best_eval"]
 GENOME_CHOICES: tuple[GenomeChoice, ...] = ("mean", "best_ever", "best_eval")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be read; the message names the file."""
 
 
 def checkpoint_path(run_dir: str | Path) -> Path:
@@ -26,9 +40,11 @@ def checkpoint_path(run_dir: str | Path) -> Path:
 
 
 def save_checkpoint(run_dir: str | Path, state: dict[str, Any]) -> Path:
-    """Write ``state`` to ``<run_dir>/checkpoints/last.pt`` atomically (tmp file + rename).
+    """Write ``state`` to ``<run_dir>/checkpoints/last.pt`` atomically (tmp file + rename),
+    keeping the checkpoint it replaces as ``previous.pt``.
 
-    A kill during the write leaves the previous checkpoint intact.
+    ``last.pt`` exists at every moment (the previous one is linked, not moved, before the new
+    one replaces it); a kill during the write leaves both checkpoints intact.
     """
     path = checkpoint_path(run_dir)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -37,16 +53,62 @@ def save_checkpoint(run_dir: str | Path, state: dict[str, Any]) -> Path:
         torch.save(state, f)
         f.flush()
         os.fsync(f.fileno())
+    if path.exists():
+        previous = Path(run_dir) / PREVIOUS_CHECKPOINT
+        link = previous.with_suffix(".pt.tmp")
+        link.unlink(missing_ok=True)
+        try:
+            os.link(path, link)
+        except OSError:  # a file system without hard links: the previous one is moved
+            path.replace(link)
+        link.replace(previous)
     tmp.replace(path)
     return path
 
 
+def read_checkpoint_file(path: str | Path) -> dict[str, Any]:
+    """One checkpoint file.
+
+    Raises:
+        CheckpointError: it cannot be read or is not a morph_rl checkpoint (named in the message).
+    """
+    path = Path(path)
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # torch raises RuntimeError, EOFError, UnpicklingError, ...
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise CheckpointError(f"checkpoint {path} cannot be read ({reason})") from err
+    missing = [
+        k for k in CHECKPOINT_KEYS if not isinstance(checkpoint, dict) or k not in checkpoint
+    ]
+    if missing:
+        raise CheckpointError(f"checkpoint {path} is not a morph_rl checkpoint (no {missing})")
+    return checkpoint
+
+
 def load_checkpoint(run_dir: str | Path) -> dict[str, Any]:
-    """The last checkpoint of a run, or ``FileNotFoundError`` naming the missing file."""
+    """The last checkpoint of a run; when ``last.pt`` cannot be read, the previous one, with a
+    warning naming both.
+
+    Raises:
+        FileNotFoundError: the run has no checkpoint (named in the message).
+        CheckpointError: neither checkpoint can be read (named in the message).
+    """
     path = checkpoint_path(run_dir)
     if not path.exists():
         raise FileNotFoundError(f"no checkpoint at {path}: is {run_dir} a morph_rl run directory?")
-    return torch.load(path, map_location="cpu", weights_only=False)
+    try:
+        return read_checkpoint_file(path)
+    except CheckpointError as err:
+        previous = Path(run_dir) / PREVIOUS_CHECKPOINT
+        if not previous.exists():
+            raise
+        try:
+            checkpoint = read_checkpoint_file(previous)
+        except CheckpointError as second:
+            raise CheckpointError(f"{err}; nor can the one before it: {second}") from second
+        log.warning("%s; using the one before it, %s", err, previous)
+        return checkpoint
 
 
 def saved_genome(run_dir: str | Path, which: GenomeChoice = "best_eval") -> torch.Tensor:
