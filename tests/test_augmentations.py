@@ -65,7 +65,7 @@ def test_a_user_augmentation_is_one_function():
 
 
 def test_bad_augmentations_are_refused():
-    with pytest.raises(ValueError, match="unknown augmentation 'wide'"):
+    with pytest.raises(ValueError, match="name='wide' is not a registered augmentation"):
         Augmentation("wide")
     with pytest.raises(ValueError, match="bad params"):
         Augmentation("small", {"rho": 1.0})

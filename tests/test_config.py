@@ -62,7 +62,7 @@ def test_fixed_morphology_evolves_only_the_policy():
 @pytest.mark.parametrize(
     ("overrides", "match"),
     [
-        (["augmentation.name=wide"], "unknown augmentation 'wide'"),
+        (["augmentation.name=wide"], "augmentation.name='wide' is not a registered augmentation"),
         (["es.population_size=7"], "es.population_size=7 must be even with antithetic"),
         (
             ["+morphology.bounds.leg1_top_w=[9,9]"],
@@ -77,7 +77,7 @@ def test_fixed_morphology_evolves_only_the_policy():
         (["evaluator.episodes_per_member=0"], "evaluator.episodes_per_member=0 must be >= 1"),
         (["env.terrain=moon"], "env.terrain='moon'"),
         (["es.name=sgd"], "es.name='sgd'"),
-        (["morphology.name=wings"], "unknown morphology 'wings'"),
+        (["morphology.name=wings"], "morphology.name='wings' is not a morphology"),
         (["augmentation=small", "+augmentation.params.rho=1"], "bad params"),
         # a constructor's rule, named by the config key
         (["es.policy.sigma_init=-1"], "es.policy.sigma_init=-1.0 must be > 0"),
@@ -91,7 +91,7 @@ def test_fixed_morphology_evolves_only_the_policy():
         (["evaluator.num_workers=0"], "evaluator.num_workers=0 must be an integer >= 1"),
         (["evaluator.backend=cloud"], "evaluator.backend='cloud'; expected one of"),
         (["augmentation.module=no_such_module"], "augmentation.module='no_such_module' cannot"),
-        (["shaping.fall_penalty=inf"], "shaping.fall_penalty=inf must be finite"),
+        (["shaping.fall_penalty=inf"], "shaping.fall_penalty=inf; expected a finite number"),
         (["logger.wandb.mode=sometimes"], "logger.wandb.mode='sometimes'; expected one of"),
     ],
 )

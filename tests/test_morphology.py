@@ -81,7 +81,7 @@ def test_bad_specs_are_refused():
         BodyParameter("hull_scale", 1.0, 2.0, 1.0)
     with pytest.raises(ValueError, match="repeats a parameter"):
         MorphologySpec("dup", (LEGS.parameters[0], LEGS.parameters[0]))
-    with pytest.raises(ValueError, match="unknown morphology 'wings'"):
+    with pytest.raises(ValueError, match="name='wings' is not a morphology"):
         get_spec("wings")
 
 

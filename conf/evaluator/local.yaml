@@ -5,3 +5,4 @@ num_slots: 64       # at most this many walkers a worker steps together (one Tor
                     # each worker uses 3/4 of an even share and claims the rest as slots free
 episodes_per_member: 1
 ray_address: null
+ray_connect_timeout_s: 30

@@ -5,3 +5,4 @@ num_workers: null   # null: all local cores for a local Ray; the cluster's CPUs 
 num_slots: 64
 episodes_per_member: 1
 ray_address: null
+ray_connect_timeout_s: 30   # an unreachable ray_address fails after this many seconds

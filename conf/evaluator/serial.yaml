@@ -4,3 +4,4 @@ num_workers: 1
 num_slots: 64
 episodes_per_member: 1
 ray_address: null
+ray_connect_timeout_s: 30

@@ -68,8 +68,10 @@ def symmetric(body: Mapping[str, float], rho: float = 1.0) -> float | np.ndarray
     """Seed paper, Algorithm 1: ``1 + ln(1 / (1 + rho * ||(v_l - v_r) / v_l||_2))``.
 
     ``v_l`` and ``v_r`` are leg1's and leg2's ``[top_w, top_h, bottom_w, bottom_h]``; ``rho`` is
-    the sensitivity (larger punishes asymmetry harder).
+    the sensitivity (larger punishes asymmetry harder; 0 is ``free``).
     """
+    if not rho >= 0:
+        raise ValueError(f"rho={rho!r} must be >= 0 (a negative rho rewards asymmetry)")
     return 1.0 + np.log(1.0 / (1.0 + rho * asymmetry(body)))
 
 
@@ -112,18 +114,43 @@ class Augmentation:
                 raise ValueError(f"module={self.module!r} cannot be imported: {err}") from err
         if self.name not in _REGISTRY:
             raise ValueError(
-                f"unknown augmentation {self.name!r}; expected one of {available_augmentations()}"
+                f"name={self.name!r} is not a registered augmentation; expected one of "
+                f"{available_augmentations()}"
             )
         if self.fall_penalty not in ("unscaled", "scaled"):
             raise ValueError(f"fall_penalty={self.fall_penalty!r}; expected 'unscaled' or 'scaled'")
         if self.min_factor is not None and not math.isfinite(self.min_factor):
             raise ValueError(f"min_factor={self.min_factor} must be finite or None")
-        try:
-            self.factor(WALKER_DEFAULTS)
-        except TypeError as err:
-            raise ValueError(
-                f"augmentation {self.name!r}: bad params {dict(self.params)}: {err}"
-            ) from err
+        self.check_factor({"the stock body": WALKER_DEFAULTS})
+
+    def check_factor(self, bodies: Mapping[str, Mapping[str, float]]) -> None:
+        """Check that the function gives a finite number for each of ``bodies`` (label ->
+        full body): what a run checks at set-up on the stock body and the corners of the
+        bounds, so that a user's augmentation fails there, by name, rather than mid-run.
+
+        Raises:
+            ValueError: bad params, or a factor that is not a finite number (named, with the
+                body); a ``ValueError`` the function raises itself passes through.
+        """
+        fn, params = _REGISTRY[self.name], dict(self.params)
+        for label, body in bodies.items():
+            try:
+                raw = fn(body, **params)
+            except TypeError as err:
+                raise ValueError(
+                    f"params={params} are bad params of augmentation {self.name!r}: {err}"
+                ) from err
+            try:
+                value = float(raw)
+            except (TypeError, ValueError) as err:
+                raise ValueError(
+                    f"name={self.name!r} gives {raw!r} for {label}; expected a number"
+                ) from err
+            if not math.isfinite(value):
+                raise ValueError(
+                    f"name={self.name!r} gives factor {value} for {label}; expected a finite "
+                    "number (a member with a non-finite factor is scored worst)"
+                )
 
     def factor(self, body: Mapping[str, float]) -> float:
         """The utility factor of one full body (physical units)."""

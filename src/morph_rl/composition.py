@@ -9,20 +9,29 @@ before any rollout, each rule once:
 * every other value (budgets, schedules, back-end options, the episode limit) is checked below,
   in :func:`_check_schedule` and :func:`_check_execution`.
 
-Every error is a ``ValueError`` that starts with the key and its value:
-``"<key>=<value> must be ...; expected ..."``.
+Before the values, :func:`check_keys` checks the keys themselves (a key added with ``+`` that
+the schema does not have, a key deleted with ``~``), and every float anywhere in the config,
+free-form sections included, must be finite.
+
+Every error is a :class:`ConfigError` (a ``ValueError``) of one line that starts with the key and
+its value: ``"<key>=<value> must be ...; expected ..."``.
 """
 
 from __future__ import annotations
 
+import difflib
+import itertools
+import math
 import re
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, is_dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+import numpy as np
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from morph_rl.augmentations import Augmentation
 from morph_rl.checkpoint import GenomeChoice, saved_genome
@@ -39,6 +48,13 @@ Config = TrainConfig | DictConfig
 
 #: The choices of keys whose values no library object checks.
 WANDB_MODES = ("offline", "online", "disabled")
+#: A morphology with more genes than this has its bounds' corners sampled (this many) at set-up.
+MAX_CORNERS = 1024
+
+
+class ConfigError(ValueError):
+    """A configuration refused before any rollout; the message, one line, starts with the key
+    and its value and says what is allowed."""
 
 
 @dataclass(frozen=True)
@@ -64,19 +80,35 @@ def build_run(cfg: Config) -> RunParts:
     """Check a training config and build its objects.
 
     Raises:
-        ValueError: a value is wrong; the message starts with its key and its value.
+        ConfigError: a key or a value is wrong; the message starts with the key and its value.
     """
+    try:
+        return _build_run(cfg)
+    except ConfigError:
+        raise
+    except ValueError as err:
+        raise ConfigError(" ".join(str(err).split())) from err
+
+
+def _build_run(cfg: Config) -> RunParts:
+    if isinstance(cfg, DictConfig):
+        check_keys(cfg)
+    _check_finite(cfg)
     _check_schedule(cfg)
     _check_execution(cfg)
-    with _named("augmentation"):
+    params = dict(cfg.augmentation.params or {})
+    params_keys = {name: f"augmentation.params.{name}" for name in params}
+    with _named("augmentation", params_keys):
         augmentation = Augmentation(
             cfg.augmentation.name,
-            dict(cfg.augmentation.params or {}),
+            params,
             cfg.augmentation.min_factor,
             cfg.augmentation.fall_penalty,
             cfg.augmentation.module,
         )
     layout = build_layout(cfg)
+    with _named("augmentation", params_keys):
+        augmentation.check_factor(probe_bodies(layout))
     groups = tuple(_param_group(cfg, name, part) for name, part in layout.slices.items())
     strategy = _strategy(cfg, layout, groups)
     with _named("shaping"):
@@ -96,6 +128,31 @@ def build_run(cfg: Config) -> RunParts:
         fitness_rule=fitness_rule,
     )
     return RunParts(layout, augmentation, rollout, groups, strategy)
+
+
+def probe_bodies(layout: GenomeLayout) -> dict[str, dict[str, float]]:
+    """The bodies an augmentation is checked on at set-up (label -> full body): the run's body
+    when it does not evolve, else the stock body and the corners of the bounds (all ``2**dim``
+    of them up to :data:`MAX_CORNERS`, a fixed sample of them beyond)."""
+    spec = layout.morphology
+    if layout.body_size == 0:
+        genes = layout.fixed_body_genes
+        body = spec.genes_to_body(np.asarray(genes)) if genes is not None and spec.dim else None
+        return {"the run's fixed body": spec.full_body(body)}
+    bodies = {"the stock body": spec.full_body()}
+    low, high = spec.low, spec.high
+    if 2**spec.dim <= MAX_CORNERS:
+        corners = [
+            np.array(c, dtype=bool) for c in itertools.product((False, True), repeat=spec.dim)
+        ]
+    else:
+        rng = np.random.default_rng(0)
+        corners = list(rng.integers(0, 2, size=(MAX_CORNERS, spec.dim)).astype(bool))
+    for upper in corners:
+        corner = np.where(upper, high, low)
+        label = ", ".join(f"{n}={v:g}" for n, v in zip(spec.names, corner, strict=True))
+        bodies[f"the corner of the bounds ({label})"] = spec.full_body(corner)
+    return bodies
 
 
 def build_layout(cfg: Config) -> GenomeLayout:
@@ -126,7 +183,10 @@ def build_layout(cfg: Config) -> GenomeLayout:
             "morphology.policy_from=None; expected a run directory to take the weights from "
             "(morphology.evolve='body' keeps them fixed)",
         )
-        genome, source_layout = load_genome(source, "mean")
+        try:
+            genome, source_layout = load_genome(source, "mean")
+        except (OSError, ValueError) as err:
+            raise ValueError(f"morphology.policy_from={source!r}: {err}") from err
         fixed_policy = tuple(source_layout.split(genome)[0].tolist())
     with _named("morphology"):
         return GenomeLayout(policy, spec, evolve, fixed_body, fixed_policy)
@@ -172,14 +232,17 @@ def load_genome(run_dir: str | Path, which: GenomeChoice = "best_eval"):
 # -- the rules of values that no object built here checks ----------------------------------------
 def _check_schedule(cfg: Config) -> None:
     """How long the run goes on, and how often it evaluates, checkpoints and draws."""
+    _at_least("seed", cfg.seed, 0)
     _at_least("generations", cfg.generations, 1)
     _positive_or_none("time_limit_minutes", cfg.time_limit_minutes)
     _positive_or_none("max_env_steps", cfg.max_env_steps)
     _at_least("eval.every", cfg.eval.every, 1)
     _at_least("eval.episodes", cfg.eval.episodes, 1)
+    _at_least("eval.seed", cfg.eval.seed, 0)
     _at_least("eval.solved_check_episodes", cfg.eval.solved_check_episodes, 0)
     _at_least("checkpoint.every", cfg.checkpoint.every, 1)
     _at_least("media.every", cfg.media.every, 0)
+    _at_least("media.video_max_steps", cfg.media.video_max_steps, 1)
     _one_of("logger.wandb.mode", cfg.logger.wandb.mode, WANDB_MODES)
 
 
@@ -192,6 +255,135 @@ def _check_execution(cfg: Config) -> None:
         check_evaluator_options(ev.backend, ev.num_workers, ev.ray_address)
     _at_least("evaluator.num_slots", cfg.evaluator.num_slots, 1)
     _at_least("evaluator.episodes_per_member", cfg.evaluator.episodes_per_member, 1)
+    _require(
+        cfg.evaluator.ray_connect_timeout_s > 0,
+        f"evaluator.ray_connect_timeout_s={cfg.evaluator.ray_connect_timeout_s!r} must be > 0",
+    )
+
+
+# -- keys, and the floats of every section --------------------------------------------------------
+@cache
+def _schema() -> DictConfig:
+    return OmegaConf.structured(TrainConfig)
+
+
+def _is_section(node: Any) -> bool:
+    """A structured section of the schema (its keys are checked); a ``dict`` field is free-form."""
+    return isinstance(node, DictConfig) and is_dataclass(OmegaConf.get_type(node))
+
+
+@cache
+def schema_keys() -> tuple[str, ...]:
+    """Every key of the schema, dotted (``es.policy.sigma_init``), sections included."""
+    keys: list[str] = []
+
+    def walk(node: DictConfig, prefix: str) -> None:
+        for name in node:
+            key = f"{prefix}{name}"
+            keys.append(key)
+            child = node._get_node(name)
+            if _is_section(child):
+                walk(child, f"{key}.")
+
+    walk(_schema(), "")
+    return tuple(keys)
+
+
+@cache
+def schema_leaf_keys() -> tuple[str, ...]:
+    """The keys of the schema that hold a value (a number, a string, a list or a free-form
+    dict), not a section."""
+    sections = {k for k in schema_keys() if _is_section(OmegaConf.select(_schema(), k))}
+    return tuple(k for k in schema_keys() if k not in sections)
+
+
+def check_keys(cfg: DictConfig) -> None:
+    """Every key of ``cfg`` is one of the schema's, however it was added (``+key=...`` bypasses
+    the structured config), and none was deleted (``~key``). The free-form sections
+    (``augmentation.params``, ``es.options``, ``morphology.bounds``, ``morphology.fixed_body``)
+    take any key.
+
+    Raises:
+        ConfigError: the first such key, with a close match for a misspelled one.
+    """
+
+    def walk(node: DictConfig, schema: DictConfig, prefix: str) -> None:
+        for name in node:
+            key = f"{prefix}{name}"
+            if name not in schema:
+                raise ConfigError(unknown_key_message(key, repr(_plain(node._get_node(name)))))
+            if _is_section(schema._get_node(name)):
+                child = node._get_node(name)
+                if not isinstance(child, DictConfig):
+                    raise ConfigError(
+                        f"{key}={_plain(child)!r}; expected a section with keys {list(schema[name])}"
+                    )
+                walk(child, schema._get_node(name), f"{key}.")
+        for name in schema:
+            if name not in node:
+                raise ConfigError(
+                    f"{prefix}{name} is missing (deleted with ~{prefix}{name}?); every key of the "
+                    "config needs a value (null where it allows none)"
+                )
+
+    walk(cfg, _schema(), "")
+
+
+def unknown_key_message(key: str, value: str) -> str:
+    """``es.sigma_intt=0.1 is not a key of the config; did you mean es.policy.sigma_init?
+    (es takes: ...)``: the closest key of the schema, and the keys the section takes."""
+    schema, prefix = _schema(), ""
+    for part in key.split(".")[:-1]:  # the deepest section of the schema on the key's path
+        child = schema._get_node(part) if part in schema else None
+        if not _is_section(child):
+            break
+        schema, prefix = child, f"{prefix}{part}."
+    name = key[len(prefix) :]
+    siblings = [str(k) for k in schema]
+    match = difflib.get_close_matches(name, siblings, n=1, cutoff=0.6)
+    candidates = [f"{prefix}{m}" for m in match]
+    if not candidates:  # the right name in another section (es.sigma_init -> es.policy.sigma_init)
+        leaf = name.rsplit(".", 1)[-1]
+        candidates = [
+            k
+            for k in schema_keys()
+            if difflib.get_close_matches(leaf, [k.rsplit(".", 1)[-1]], cutoff=0.8)
+        ]
+        candidates.sort(key=lambda k: (not k.startswith(prefix), k.count(".")))
+    section = f"{prefix[:-1]} takes" if prefix else "the config takes"
+    hint = f"did you mean {candidates[0]}? " if candidates else ""
+    return f"{key}={value} is not a key of the config; {hint}{section}: {', '.join(siblings)}"
+
+
+def _plain(node: Any) -> Any:
+    if isinstance(node, DictConfig | ListConfig):
+        return OmegaConf.to_container(node, resolve=True)
+    return node._value() if hasattr(node, "_value") else node
+
+
+def config_value(cfg: DictConfig, key: str) -> Any:
+    """The value at ``key`` as plain Python (containers converted), ``None`` when absent."""
+    return _plain(OmegaConf.select(cfg, key))
+
+
+def _check_finite(cfg: Config) -> None:
+    """Every float of the config is finite (``nan`` or ``inf`` is never a setting: ``null``
+    means "none" where a key allows it)."""
+    node = cfg if isinstance(cfg, DictConfig) else OmegaConf.structured(cfg)
+
+    def walk(value: Any, key: str) -> None:
+        if isinstance(value, dict):
+            for name, child in value.items():
+                walk(child, f"{key}.{name}" if key else str(name))
+        elif isinstance(value, list):
+            if any(isinstance(v, float) and not math.isfinite(v) for v in value):
+                raise ConfigError(f"{key}={value!r}; expected finite numbers")
+            for child in value:
+                walk(child, key)
+        elif isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"{key}={value!r}; expected a finite number")
+
+    walk(OmegaConf.to_container(node, resolve=True), "")
 
 
 def _param_group(cfg: Config, name: str, part: slice) -> ParamGroup:

@@ -100,6 +100,7 @@ class EvaluatorConfig:
     num_slots: int = 64  # walkers one worker steps together
     episodes_per_member: int = 1  # fitness = mean over this many episodes (Ha: 16)
     ray_address: str | None = None  # an existing Ray cluster; None starts a local one
+    ray_connect_timeout_s: float = 30.0  # give up on an unreachable ray_address after this
 
 
 @dataclass

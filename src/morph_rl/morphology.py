@@ -244,7 +244,7 @@ _SPECS = {spec.name: spec for spec in (LEGS, LEGS_HULL_DENSITY, FIXED)}
 def get_spec(name: str, mapping: GeneMapping = "tanh") -> MorphologySpec:
     """A built-in morphology spec by name, with the chosen gene mapping."""
     if name not in _SPECS:
-        raise ValueError(f"unknown morphology {name!r}; expected one of {sorted(_SPECS)}")
+        raise ValueError(f"name={name!r} is not a morphology; expected one of {sorted(_SPECS)}")
     return _SPECS[name].with_mapping(mapping)
 
 

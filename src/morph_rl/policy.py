@@ -51,14 +51,16 @@ class MLPSpec:
     output_activation: Activation = "tanh"
 
     def __post_init__(self) -> None:
-        sizes = (self.obs_dim, self.action_dim, *self.hidden)
-        if any(int(s) != s or s < 1 for s in sizes):
-            raise ValueError(f"MLP sizes must be positive integers, got {sizes}")
-        for name in (self.activation, self.output_activation):
+        if any(int(s) != s or s < 1 for s in self.hidden):
+            raise ValueError(f"hidden={list(self.hidden)}; expected layer sizes >= 1")
+        if any(int(s) != s or s < 1 for s in (self.obs_dim, self.action_dim)):
+            raise ValueError(
+                f"obs_dim={self.obs_dim}, action_dim={self.action_dim} must be integers >= 1"
+            )
+        for key in ("activation", "output_activation"):
+            name = getattr(self, key)
             if name not in _TORCH_ACTIVATIONS:
-                raise ValueError(
-                    f"activation {name!r}; expected one of {sorted(_TORCH_ACTIVATIONS)}"
-                )
+                raise ValueError(f"{key}={name!r}; expected one of {sorted(_TORCH_ACTIVATIONS)}")
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
 
     @property
