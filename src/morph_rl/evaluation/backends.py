@@ -78,6 +78,7 @@ def make_evaluator(
     chunk_timeout_s: float | None = None,
     start_method: StartMethod = "forkserver",
     ray_init_kwargs: dict[str, Any] | None = None,
+    ray_connect_timeout_s: float = 30.0,
 ) -> Evaluator:
     """Build the evaluator of ``backend`` for ``config``.
 
@@ -99,12 +100,15 @@ def make_evaluator(
             (``None``: no limit).
         start_method: multiprocessing start method of the ``"local"`` workers.
         ray_init_kwargs: extra ``ray.init`` keyword arguments (``"ray"``, when it calls it).
+        ray_connect_timeout_s: ``"ray"`` with ``ray_address``: give up (``ConnectionError``
+            naming the address) when no cluster answers within this many seconds.
 
     Returns:
         The evaluator; close it (or use it as a context manager) when done.
 
     Raises:
         ValueError: an unknown back-end or an argument out of range, named in the message.
+        ConnectionError: ``"ray"``: no cluster answered at ``ray_address`` in time.
     """
     check_options(backend, num_workers, ray_address)
     _check_int("chunks_per_worker", chunks_per_worker, 1)
@@ -115,6 +119,8 @@ def make_evaluator(
     _check_int("max_retries", max_retries, 0)
     if chunk_timeout_s is not None and not chunk_timeout_s > 0:
         raise ValueError(f"chunk_timeout_s={chunk_timeout_s!r} must be > 0 or None")
+    if not ray_connect_timeout_s > 0:
+        raise ValueError(f"ray_connect_timeout_s={ray_connect_timeout_s!r} must be > 0")
     if ray_init_kwargs is not None and backend != "ray":
         raise ValueError(f"ray_init_kwargs is only used by backend 'ray', not {backend!r}")
     if start_method not in ("forkserver", "spawn"):
@@ -139,4 +145,5 @@ def make_evaluator(
         max_retries=max_retries,
         chunk_timeout_s=chunk_timeout_s,
         init_kwargs=ray_init_kwargs,
+        connect_timeout_s=ray_connect_timeout_s,
     )

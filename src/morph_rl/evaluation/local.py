@@ -37,6 +37,7 @@ import numpy as np
 
 from morph_rl.evaluation.base import Evaluator, RolloutWorker
 from morph_rl.evaluation.rollout import EpisodeResults, FitnessRule, RolloutSpec
+from morph_rl.interrupts import deferred_signals
 
 log = logging.getLogger(__name__)
 
@@ -142,7 +143,15 @@ class LocalEvaluator(Evaluator):
         self._counter = self._ctx.Value("q", 0)
         # test hook, called after a round is sent to a worker: (worker index, pid, round)
         self._on_dispatch: Callable[[int, int, int], None] | None = None
-        self._workers: list[_Worker] = [self._start_worker() for _ in range(num_workers)]
+        self._workers: list[_Worker] = []
+        try:
+            for _ in range(num_workers):
+                # an interrupt between a worker's start and this list would orphan it
+                with deferred_signals():
+                    self._workers.append(self._start_worker())
+        except BaseException:  # an interrupt while the workers start: stop the ones started
+            self.close()
+            raise
 
     @property
     def num_workers(self) -> int:
@@ -179,7 +188,8 @@ class LocalEvaluator(Evaluator):
         exitcode = w.process.exitcode
         w.conn.close()
         failures = 0 if w.ready else w.startup_failures + 1
-        self._workers[i] = self._start_worker(failures)
+        with deferred_signals():
+            self._workers[i] = self._start_worker(failures)
         if task is not None and w.task == task:
             log.warning(
                 "generation %d lost its worker %d (pid %s, %s, exit code %s); its unfinished "

@@ -5,6 +5,11 @@ node needs morph_rl installed) or on a Ray started for this evaluator on the loc
 which :meth:`RayEvaluator.close` shuts down again. If Ray is already initialized in this process
 the evaluator uses that and leaves it running.
 
+An address that no cluster answers fails within ``connect_timeout_s`` (30 s by default) with a
+``ConnectionError`` naming it: the address is first probed over TCP (until the timeout) and
+``ray.init`` then gets the time that is left, in a helper thread, since Ray itself retries for
+minutes.
+
 Faults are handled as in the local back-end: an actor that dies (or overruns
 ``chunk_timeout_s`` and is killed) is replaced by a new one and its chunk re-run, at most
 ``max_retries`` times per chunk; an exception raised inside an actor is raised at once.
@@ -15,6 +20,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import socket
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -24,6 +31,7 @@ import numpy as np
 
 from morph_rl.evaluation.base import Evaluator, RolloutWorker
 from morph_rl.evaluation.rollout import EpisodeResults, FitnessRule, RolloutSpec
+from morph_rl.interrupts import keep_sigterm_handler
 
 log = logging.getLogger(__name__)
 
@@ -93,6 +101,86 @@ def chunk_queue(
     return rows, deque(range(len(rows))), [0] * len(rows), {}
 
 
+# -- connecting to a cluster within a time limit --------------------------------------------------
+def _host_port(address: str) -> tuple[str, int] | None:
+    """``"host:port"`` or ``"ray://host:port"`` as a pair; ``None`` for ``"auto"`` and the like."""
+    rest = address.split("://", 1)[-1]
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        return None
+    return host.strip("[]"), int(port)
+
+
+def probe_address(address: str, timeout_s: float) -> None:
+    """Wait until something accepts TCP connections at ``address`` (a cluster still starting
+    gets ``timeout_s``); addresses without a port (``"auto"``) are left to ``ray.init``.
+
+    Raises:
+        ConnectionError: nothing answered within ``timeout_s`` (the message names the address).
+    """
+    target = _host_port(address)
+    if target is None:
+        return
+    deadline = time.monotonic() + timeout_s
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            with socket.create_connection(target, timeout=max(0.1, min(left, 5.0))):
+                return
+        except OSError as err:
+            if deadline - time.monotonic() <= 0:
+                reason = err.strerror or type(err).__name__
+                raise ConnectionError(
+                    f"no Ray cluster answered at {address!r} within {timeout_s:g} s ({reason})"
+                ) from err
+        time.sleep(min(0.5, max(0.0, deadline - time.monotonic())))
+
+
+class _QuietThreadWarning(logging.Filter):
+    """Ray warns that it sets no SIGTERM handler outside the main thread: that is the point."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "SIGTERM handler is not set" not in record.getMessage()
+
+
+def init_ray_within(ray: Any, kwargs: dict[str, Any], address: str, timeout_s: float) -> None:
+    """``ray.init(**kwargs)`` for a cluster at ``address``, given up after ``timeout_s``.
+
+    Raises:
+        ConnectionError: nothing answered, ``ray.init`` failed, or it took longer (named).
+    """
+    started = time.monotonic()
+    probe_address(address, timeout_s)
+    outcome: dict[str, BaseException] = {}
+
+    def connect() -> None:
+        try:
+            ray.init(**kwargs)
+        except BaseException as err:  # handed to the calling thread
+            outcome["error"] = err
+
+    quiet = _QuietThreadWarning()
+    worker_log = logging.getLogger("ray._private.worker")
+    worker_log.addFilter(quiet)
+    try:
+        thread = threading.Thread(target=connect, name="morph_rl-ray-init", daemon=True)
+        thread.start()
+        thread.join(max(1.0, timeout_s - (time.monotonic() - started)))
+    finally:
+        worker_log.removeFilter(quiet)
+    if thread.is_alive():
+        raise ConnectionError(
+            f"the Ray cluster at {address!r} did not let this process connect within "
+            f"{timeout_s:g} s (something answers there, but not a Ray cluster that accepts drivers)"
+        )
+    if "error" in outcome:
+        err = outcome["error"]
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ConnectionError(
+            f"cannot connect to the Ray cluster at {address!r}: {reason}"
+        ) from err
+
+
 class _RolloutActor:
     """The body of a Ray actor: a :class:`RolloutWorker` on one torch thread."""
 
@@ -131,6 +219,8 @@ class RayEvaluator(Evaluator):
         chunk_timeout_s: a chunk running longer is treated as a hung actor (killed and re-run);
             ``None``: no limit.
         init_kwargs: extra keyword arguments of ``ray.init`` when this evaluator calls it.
+        connect_timeout_s: an ``address`` that no cluster answers within this many seconds
+            raises ``ConnectionError`` (naming it).
     """
 
     def __init__(
@@ -143,12 +233,16 @@ class RayEvaluator(Evaluator):
         max_retries: int = 3,
         chunk_timeout_s: float | None = None,
         init_kwargs: dict[str, Any] | None = None,
+        connect_timeout_s: float = 30.0,
     ) -> None:
         super().__init__(config)
         import ray
 
         self._ray = ray
         self._owns_ray = False
+        self._actors: list[Any] = []
+        # object ref -> (actor index, actor handle, generation, chunk, dispatch time)
+        self._inflight: dict[Any, tuple[int, Any, int, int, float]] = {}
         if ray.is_initialized():
             log.info("using the Ray already initialized in this process")
         else:
@@ -157,20 +251,25 @@ class RayEvaluator(Evaluator):
                 cpus = num_workers if num_workers is not None else len(os.sched_getaffinity(0))
                 kwargs.setdefault("num_cpus", cpus)
                 kwargs.setdefault("include_dashboard", False)
+                with keep_sigterm_handler():
+                    ray.init(**kwargs)
             else:
                 kwargs["address"] = address
-            ray.init(**kwargs)
+                init_ray_within(ray, kwargs, address, connect_timeout_s)
             self._owns_ray = True
-        if num_workers is None:
-            num_workers = int(ray.cluster_resources().get("CPU", 1))
-        self._num_workers = num_workers
-        self._chunks_per_worker = chunks_per_worker
-        self._max_retries = max_retries
-        self._chunk_timeout_s = chunk_timeout_s
-        self._actor_cls = ray.remote(num_cpus=1, max_restarts=0)(_RolloutActor)
-        self._actors = [self._actor_cls.remote() for _ in range(num_workers)]
-        # object ref -> (actor index, actor handle, generation, chunk, dispatch time)
-        self._inflight: dict[Any, tuple[int, Any, int, int, float]] = {}
+        try:
+            if num_workers is None:
+                num_workers = int(ray.cluster_resources().get("CPU", 1))
+            self._num_workers = num_workers
+            self._chunks_per_worker = chunks_per_worker
+            self._max_retries = max_retries
+            self._chunk_timeout_s = chunk_timeout_s
+            self._actor_cls = ray.remote(num_cpus=1, max_restarts=0)(_RolloutActor)
+            for _ in range(num_workers):
+                self._actors.append(self._actor_cls.remote())
+        except BaseException:  # an interrupt while the actors start: stop what was started
+            self.close()
+            raise
         self._generation = 0
         # test hook, called after a chunk is submitted: (actor index, actor handle, chunk index)
         self._on_dispatch: Callable[[int, Any, int], None] | None = None
