@@ -98,7 +98,9 @@ class WandbLogger(MetricLogger):
         config: the resolved config (logged as the run's config).
         mode: ``"offline"`` (default), ``"online"`` or ``"disabled"``.
         project, entity, group, name, tags: as ``wandb.init``.
-        run_id: an earlier run's id, to continue it on resume.
+        run_id: an earlier run's id, to continue it on resume: the resumed process writes its
+            own offline run directory with the same id, its steps (generations) continuing
+            the earlier ones, so ``wandb sync`` of both uploads one run.
     """
 
     name = "wandb"
@@ -142,7 +144,8 @@ class WandbLogger(MetricLogger):
 
     def log(self, metrics: Mapping[str, float], step: int) -> None:
         clean = {k: v for k, v in metrics.items() if not (isinstance(v, float) and math.isnan(v))}
-        self.run.log({"generation": step, **clean})
+        # wandb's step is the generation: a resumed run's steps continue the same wandb run's
+        self.run.log({"generation": step, **clean}, step=step)
 
     def log_media(self, step: int, image: Path | None = None, video: Path | None = None) -> None:
         media = {"generation": step}
@@ -150,7 +153,7 @@ class WandbLogger(MetricLogger):
             media["media/body"] = self._wandb.Image(str(image))
         if video is not None:
             media["media/episode"] = self._wandb.Video(str(video), format=video.suffix[1:])
-        self.run.log(media)
+        self.run.log(media, step=step)
 
     def close(self, status: str = "finished") -> None:
         self.run.finish(exit_code=0 if status == "finished" else 1)

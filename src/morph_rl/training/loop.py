@@ -27,12 +27,19 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from morph_rl.checkpoint import checkpoint_path
-from morph_rl.composition import RunParts, build_run
+from morph_rl.composition import (
+    ConfigError,
+    RunParts,
+    build_run,
+    config_value,
+    schema_leaf_keys,
+)
 from morph_rl.config import load_run_config
 from morph_rl.es import Strategy
 from morph_rl.evaluation.backends import make_evaluator
 from morph_rl.evaluation.base import Evaluator
 from morph_rl.evaluation.rollout import EpisodeResults
+from morph_rl.interrupts import deferred_signals, interrupted_by
 from morph_rl.run_files import CONFIG, MEDIA_DIR
 from morph_rl.seeds import eval_seeds
 from morph_rl.training.loggers import Loggers, make_loggers, progress_bar
@@ -45,11 +52,19 @@ from morph_rl.training.metrics import (
 )
 from morph_rl.training.plain_genomes import PlainGenomes
 from morph_rl.training.solved_check import check_solved
-from morph_rl.training.state import TrainState, restore_training, save_training, write_summary
+from morph_rl.training.state import (
+    TrainState,
+    restore_training,
+    save_training,
+    summary_fields,
+    write_summary,
+)
 
 log = logging.getLogger(__name__)
 
-#: Keys a resumed run may take from the new command line; everything else is the saved config.
+#: Keys a resumed run may take from the new command line (a key, or a section with every key in
+#: it); any other key the command line sets must keep the run's saved value, or the resume is
+#: refused: it would change what the run is (its augmentation, body, population, seed, ...).
 RESUMABLE_OVERRIDES = (
     "generations",
     "time_limit_minutes",
@@ -70,18 +85,64 @@ def episode_seeds(seed: int, generation: int, strategy: Strategy, episodes: int)
     return table[pairs.numpy()]
 
 
-def resolve_run(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[DictConfig, bool]:
+def resolve_run(
+    cfg: DictConfig,
+    run_dir: Path,
+    overrides: list[str] | tuple[str, ...] = (),
+    base: DictConfig | None = None,
+) -> tuple[DictConfig, bool]:
     """The config to run with: ``cfg``, or for ``resume=<dir>`` the saved config of that run
-    with the :data:`RESUMABLE_OVERRIDES` of this command line applied."""
+    with the :data:`RESUMABLE_OVERRIDES` the command line sets applied.
+
+    The keys the command line sets are those it names (``overrides``; a section names every key
+    in it) and those where ``cfg`` differs from ``base``, the config composed without any
+    override (``experiment=...`` or ``debug=tiny`` set keys without naming them).
+
+    Raises:
+        ConfigError: the run directory has no readable config, or the command line changes a
+            key a resume may not change (all of them are named, with the keys it may).
+    """
     if not cfg.resume:
         return cfg, False
-    saved = load_run_config(run_dir)
-    for override in overrides:
-        key = override.split("=", 1)[0].lstrip("+~")
-        if key.split(".")[0] in RESUMABLE_OVERRIDES:
-            OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
+    try:
+        saved = load_run_config(run_dir)
+    except Exception as err:  # missing, or written by a version with other keys
+        reason = " ".join(str(err).split())
+        raise ConfigError(f"resume={cfg.resume!r}: {reason}") from err
+    refused = []
+    for key in command_line_keys(cfg, overrides, base):
+        new = config_value(cfg, key)
+        if any(key == r or key.startswith(f"{r}.") for r in RESUMABLE_OVERRIDES):
+            OmegaConf.update(saved, key, new, merge=False)
+        elif new != (old := config_value(saved, key)):
+            refused.append(f"{key}={new!r} (the run's: {old!r})")
+    if refused:
+        leaves = schema_leaf_keys()
+        allowed = [r if r in leaves else f"{r}.*" for r in RESUMABLE_OVERRIDES]
+        raise ConfigError(
+            f"resume={cfg.resume!r} cannot change {', '.join(refused)}: that would be another "
+            f"run; a resume may change only {', '.join(allowed)}"
+        )
     saved.resume = str(run_dir)
     return saved, True
+
+
+def command_line_keys(
+    cfg: DictConfig, overrides: list[str] | tuple[str, ...], base: DictConfig | None
+) -> list[str]:
+    """The schema's value keys (:func:`~morph_rl.composition.schema_leaf_keys`) that a command
+    line sets: named by ``overrides`` (or inside a section they name), or different in ``cfg``
+    from ``base``; ``resume`` itself is not one."""
+    leaves = [k for k in schema_leaf_keys() if k != "resume"]
+    named = set()
+    for override in overrides:
+        key = override.split("=", 1)[0].lstrip("+~")
+        named |= {
+            k for k in leaves if k == key or k.startswith(f"{key}.") or key.startswith(f"{k}.")
+        }
+    if base is not None:
+        named |= {k for k in leaves if config_value(cfg, k) != config_value(base, k)}
+    return [k for k in leaves if k in named]
 
 
 class Trainer:
@@ -100,6 +161,7 @@ class Trainer:
         self.state = TrainState()
         self.eval_seeds = eval_seeds(cfg.eval.episodes, cfg.eval.seed)
         self.plain = PlainGenomes(parts.layout, cfg.policy.obs_norm)
+        self.saved = summary_fields(cfg, self.state)  # what the last checkpoint holds
 
     # -- one generation -------------------------------------------------------------------------
     def generation(self, evaluator: Evaluator) -> dict[str, float]:
@@ -166,7 +228,8 @@ class Trainer:
         if self.cfg.stop_when_solved:
             episodes = self.cfg.eval.solved_check_episodes
             metrics.update(check_solved(evaluator, candidates, scores, self.state, episodes, e))
-        metrics["eval/best_score"] = self.state.best_eval["raw_return_mean"]
+        best = self.state.best_eval  # None until an evaluation scores a finite return
+        metrics["eval/best_score"] = math.nan if best is None else best["raw_return_mean"]
         return metrics
 
     def media(self, loggers: Loggers, tag: str) -> None:
@@ -200,15 +263,51 @@ class Trainer:
         return None
 
     def save(self) -> None:
+        """Checkpoint; ``summary.json`` then describes this checkpoint (a kill loses nothing
+        it says)."""
         genomes = self.plain.checkpoint_genomes(self.strategy, self.state)
         save_training(self.run_dir, self.strategy, self.state, genomes)
+        self.saved = summary_fields(self.cfg, self.state)
+        write_summary(self.run_dir, self.saved, "running")
 
     def restore(self) -> None:
         self.state = restore_training(self.run_dir, self.strategy)
         self.plain.restore(self.state)
+        self.saved = summary_fields(self.cfg, self.state)
+
+    def start_evaluator(self) -> Evaluator:
+        """The run's workers. An unreachable Ray cluster is a :class:`ConfigError` naming
+        ``evaluator.ray_address``, raised before the run writes anything."""
+        ev = self.cfg.evaluator
+        try:
+            return make_evaluator(
+                ev.backend,
+                self.parts.rollout,
+                num_workers=ev.num_workers,
+                ray_address=ev.ray_address,
+                ray_connect_timeout_s=ev.ray_connect_timeout_s,
+            )
+        except ConnectionError as err:
+            raise ConfigError(
+                f"evaluator.ray_address={ev.ray_address!r}: {err}; expected the address of a "
+                "running cluster (null starts a local Ray; evaluator.ray_connect_timeout_s="
+                f"{ev.ray_connect_timeout_s:g} is how long it waits)"
+            ) from err
+
+    def begin(self, resumed: bool) -> None:
+        """Write the run's config (a fresh run) and its summary: from here on it is a run."""
+        if not resumed:
+            (self.run_dir / CONFIG).write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
+        write_summary(self.run_dir, self.saved, "running")
 
     def run(self, resumed: bool) -> float:
-        """Train until the last generation or a budget; returns :meth:`TrainState.score`."""
+        """Train until the last generation or a budget; returns :meth:`TrainState.score`.
+
+        The workers start before the run writes anything (workers that cannot start leave no
+        run behind). SIGINT and SIGTERM (:class:`~morph_rl.interrupts.Interrupted`) at any
+        point stop the workers and leave ``summary.json`` at ``interrupted`` with the saved
+        generations; the interrupt is then raised again.
+        """
         cfg = self.cfg
         if resumed and checkpoint_path(self.run_dir).exists():
             self.restore()
@@ -219,40 +318,48 @@ class Trainer:
                 # resuming a run that has already ended (re-running a study) changes nothing
                 log.info("%s has already ended (%s); nothing to do", self.run_dir, ended)
                 return self.state.score()
-        loggers, self.state.wandb_run_id = make_loggers(
-            cfg, self.run_dir, self.state.wandb_run_id, self.sweep
-        )
-        evaluator = make_evaluator(
-            cfg.evaluator.backend,
-            self.parts.rollout,
-            num_workers=cfg.evaluator.num_workers,
-            ray_address=cfg.evaluator.ray_address,
-        )
-        bar = progress_bar(cfg, self.state.generation)
-        status, reason = "running", None
-        write_summary(self.run_dir, cfg, self.state, status)
+        evaluator = loggers = bar = None
+        begun, status, reason, extra = False, "failed", None, {}
         try:
+            evaluator = self.start_evaluator()
+            self.begin(resumed)
+            begun = True
+            log.info("writing the run to %s", self.run_dir.resolve())
+            loggers, self.state.wandb_run_id = make_loggers(
+                cfg, self.run_dir, self.state.wandb_run_id, self.sweep
+            )
+            bar = progress_bar(cfg, self.state.generation)
             reason = self.generations(evaluator, loggers, bar)
             self.finish(evaluator, loggers, reason)
             status = "finished"
-        except KeyboardInterrupt:
-            # every finished generation is checkpointed: `resume=<run dir>` continues from here
-            status, reason = "interrupted", "interrupted"
+        except KeyboardInterrupt as err:
+            # every saved generation is kept: `resume=<run dir>` continues from the last one
+            signal_name = interrupted_by(err).signal_name
+            status, reason, extra = "interrupted", "interrupted", {"signal": signal_name}
             log.warning(
-                "interrupted at generation %d; resume with resume=%s",
-                self.state.generation,
+                "%s: stopped with %d saved generations; resume with resume=%s",
+                signal_name,
+                self.saved["generations_done"],
                 self.run_dir,
             )
-        except BaseException:
-            status = "failed"
             raise
         finally:
-            if bar is not None:
-                bar.close()
-            evaluator.close()
-            stop = reason or ("done" if status == "finished" else None)
-            write_summary(self.run_dir, cfg, self.state, status, stop_reason=stop)
-            loggers.close(status)
+            with deferred_signals():  # a second Ctrl-C does not cut the clean-up short
+                if bar is not None:
+                    bar.close()
+                if evaluator is not None:
+                    evaluator.close()
+                if status == "interrupted" and not begun:
+                    self.begin(resumed)  # stopped while the workers started: a run of 0 more
+                    begun = True
+                if begun:
+                    stop = reason or ("done" if status == "finished" else None)
+                    fields = summary_fields(cfg, self.state) if status == "finished" else self.saved
+                    write_summary(self.run_dir, fields, status, stop_reason=stop, **extra)
+                if loggers is not None:
+                    loggers.close(status)
+                if begun:
+                    log.info("run %s: %s", status, self.run_dir.resolve())
         return self.state.score()
 
     def generations(self, evaluator: Evaluator, loggers: Loggers, bar) -> str | None:
@@ -291,6 +398,7 @@ def train(
     run_dir: str | Path,
     overrides: list[str] | None = None,
     sweep: str | None = None,
+    base: DictConfig | None = None,
 ) -> float:
     """Train one run; returns the best eval raw return of the mean genome.
 
@@ -299,16 +407,17 @@ def train(
         run_dir: where the run writes (``cfg.resume`` takes precedence).
         overrides: the command line's overrides (applied to a resumed run where allowed).
         sweep: the sweep's name (groups wandb runs of a multirun).
+        base: the config composed without overrides (tells a resume which keys the command line
+            sets; see :func:`resolve_run`).
 
     Raises:
-        ValueError: a config value is wrong (before any rollout).
+        ConfigError: a config value is wrong (before any rollout, before anything is written).
+        Interrupted: SIGINT or SIGTERM (a ``KeyboardInterrupt``); the run's files say so.
     """
     run_dir = Path(cfg.resume or run_dir)
-    cfg, resumed = resolve_run(cfg, run_dir, overrides or [])
+    cfg, resumed = resolve_run(cfg, run_dir, overrides or [], base)
     parts = build_run(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
-    if not resumed:
-        (run_dir / CONFIG).write_text(OmegaConf.to_yaml(cfg, resolve=True))
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed % 2**32)
     return Trainer(cfg, parts, run_dir, sweep).run(resumed)

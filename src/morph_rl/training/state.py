@@ -94,25 +94,27 @@ def restore_training(run_dir: Path, strategy: Strategy) -> TrainState:
     return state
 
 
-def write_summary(run_dir: Path, cfg: DictConfig, state: TrainState, status: str, **extra: Any):
-    """``summary.json``: the run's status, progress and best scores."""
+def summary_fields(cfg: DictConfig, state: TrainState) -> dict[str, Any]:
+    """What ``summary.json`` says about a run in ``state``: progress and best scores (``None``
+    where there is no value yet, e.g. no finite evaluation score)."""
     best = state.best_eval
-    write_json(
-        run_dir / SUMMARY,
-        dict(
-            status=status,
-            generations_done=state.generation,
-            generations=cfg.generations,
-            env_steps=state.env_steps,
-            episodes=state.episodes,
-            wall_time=state.wall_time,
-            augmentation=cfg.augmentation.name,
-            seed=cfg.seed,
-            final_eval_raw_return=state.history[-1] if state.history else None,
-            best_eval_raw_return=None if best is None else best["raw_return_mean"],
-            best_eval_generation=None if best is None else best["generation"],
-            score=state.score(),
-            solved=state.solved,
-            **extra,
-        ),
+    return dict(
+        generations_done=state.generation,
+        generations=cfg.generations,
+        env_steps=state.env_steps,
+        episodes=state.episodes,
+        wall_time=state.wall_time,
+        augmentation=cfg.augmentation.name,
+        seed=cfg.seed,
+        final_eval_raw_return=state.history[-1] if state.history else None,
+        best_eval_raw_return=None if best is None else best["raw_return_mean"],
+        best_eval_generation=None if best is None else best["generation"],
+        score=state.score(),
+        solved=state.solved,
     )
+
+
+def write_summary(run_dir: Path, fields: dict[str, Any], status: str, **extra: Any) -> None:
+    """``summary.json`` (strict JSON: NaN and inf are written as ``null``): the run's status,
+    then :func:`summary_fields` and ``extra``."""
+    write_json(run_dir / SUMMARY, dict(status=status, **fields, **extra))
