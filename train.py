@@ -5,7 +5,9 @@ experiment with its own sweep, `python train.py -m experiment=paper`. The same c
 `python -m morph_rl.train` (the installed entry point); see README.md.
 """
 
+import sys
+
 from morph_rl.train import main
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -14,6 +14,7 @@ defaults:
   - preset: null          # a training recipe: ha2019 (the defaults, named) | fast
   - experiment: null      # a study's values (paper, smoke, study_a, ...)
   - debug: null           # `debug=tiny` shrinks any run to seconds
+  - override hydra/help: morph_rl   # `python train.py --help`: conf/hydra/help/morph_rl.yaml
 
 seed: 0
 generations: 1000
@@ -30,3 +31,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    # a refused config removes only a run directory this command created (morph_rl.train)
+    run_directories:
+      _target_: morph_rl.train.RunDirectories
