@@ -111,7 +111,11 @@ def load_checkpoint(run_dir: str | Path) -> dict[str, Any]:
         return checkpoint
 
 
-def saved_genome(run_dir: str | Path, which: GenomeChoice = "best_eval") -> torch.Tensor:
+def saved_genome(
+    run_dir: str | Path,
+    which: GenomeChoice = "best_eval",
+    checkpoint: dict[str, Any] | None = None,
+) -> torch.Tensor:
     """A genome of a finished (or checkpointed) run, float64.
 
     Args:
@@ -119,21 +123,24 @@ def saved_genome(run_dir: str | Path, which: GenomeChoice = "best_eval") -> torc
         which: ``"mean"`` (the distribution's mean), ``"best_ever"`` (the best sampled member
             by training fitness) or ``"best_eval"`` (the genome with the best evaluation score;
             falls back to the mean when the run has not evaluated yet).
+        checkpoint: the run's checkpoint when it is already loaded.
     """
     if which not in GENOME_CHOICES:
         raise ValueError(f"which={which!r}; expected one of {list(GENOME_CHOICES)}")
-    genomes = load_checkpoint(run_dir)["genomes"]
+    genomes = (checkpoint or load_checkpoint(run_dir))["genomes"]
     genome = genomes.get(which)
     if genome is None:
         genome = genomes["mean"]
     return torch.as_tensor(genome, dtype=torch.float64)
 
 
-def describe_genome(run_dir: str | Path, which: GenomeChoice) -> dict[str, Any]:
+def describe_genome(
+    run_dir: str | Path, which: GenomeChoice, checkpoint: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Where a run's genome ``which`` comes from: ``{"genome": which, "source": "mean" |
     "best_ever", "generation": g, "note": ...}`` (``best_eval`` is the mean or the best-ever
     genome of the evaluation that chose it; the generation is the one it was taken at)."""
-    checkpoint = load_checkpoint(run_dir)
+    checkpoint = checkpoint or load_checkpoint(run_dir)
     state = checkpoint.get("state", {})
     done = int(state.get("generation", 0))
     best_ever = (checkpoint.get("strategy") or {}).get("best_ever")

@@ -6,25 +6,35 @@ training fitness rule), prints mean +/- sample std of the augmented and the raw 
 was scored, and whether the task is solved (raw mean >= 300), and writes a picture of the body
 and an episode video into ``<run dir>/evaluation/`` (or ``--out``), with the numbers and every
 episode's return in ``evaluation.json``.
+
+Every argument, the run and ``--out`` are checked before the first episode: a bad one is one
+line on stderr and exit code 2. A progress bar counts the episodes (``-q``: none).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import sys
+import tempfile
 from pathlib import Path
 
-from morph_rl.checkpoint import describe_genome
-from morph_rl.composition import build_run, load_genome
+import numpy as np
+
+from morph_rl.checkpoint import GENOME_CHOICES, describe_genome, load_checkpoint, saved_genome
+from morph_rl.composition import build_run
 from morph_rl.config import load_run_config
-from morph_rl.evaluation.backends import make_evaluator
-from morph_rl.evaluation.base import evaluate_one_genome
+from morph_rl.evaluation.backends import BACKENDS, make_evaluator
+from morph_rl.evaluation.rollout import EpisodeResults
 from morph_rl.run_files import EVALUATION, EVALUATION_DIR, write_json
 from morph_rl.seeds import SeedSet, seed_set
 from morph_rl.task import SOLVED_RETURN
 from morph_rl.training.media import record_episode, save_body_picture
+
+#: Progress is reported after each of about this many batches of episodes.
+PROGRESS_STEPS = 10
 
 
 def evaluate_run(
@@ -37,28 +47,42 @@ def evaluate_run(
     num_workers: int | None = None,
     out_dir: str | Path | None = None,
     video: bool = True,
+    progress: bool = False,
 ) -> dict:
     """Evaluate a run's genome over ``episodes`` episodes of a seed set; returns the numbers
-    written to ``evaluation.json`` (in ``out_dir``, default ``<run_dir>/evaluation``)."""
+    written to ``evaluation.json`` (in ``out_dir``, default ``<run_dir>/evaluation``).
+
+    Everything is checked before the first episode: the arguments, the run's config and
+    checkpoint (an unreadable one is named) and that ``out_dir`` can be written.
+
+    Raises:
+        ValueError: an argument out of range, or a run or checkpoint that cannot be read.
+        FileNotFoundError: no run at ``run_dir``.
+    """
     if episodes < 1:
         raise ValueError(f"episodes={episodes} must be >= 1")
+    if seed is not None and seed < 0:
+        raise ValueError(f"seed={seed} must be >= 0")
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
-    rollout = build_run(cfg).rollout
-    genome, layout = load_genome(run_dir, which)
-    provenance = describe_genome(run_dir, which)
+    parts = build_run(cfg)
+    rollout, layout = parts.rollout, parts.layout
+    checkpoint = load_checkpoint(run_dir)
+    genome = saved_genome(run_dir, which, checkpoint)
+    provenance = describe_genome(run_dir, which, checkpoint)
+    scored = scored_label(provenance)
     episode_seeds = seed_set(seeds, episodes, seed)
+    out = writable_dir(Path(out_dir) if out_dir else run_dir / EVALUATION_DIR, "out_dir")
     with make_evaluator(backend, rollout, num_workers=num_workers) as evaluator:
-        results = evaluate_one_genome(evaluator, genome.numpy(), episode_seeds)
+        results = _evaluate_in_batches(evaluator, genome.numpy(), episode_seeds, progress)
     raw, augmented = results.raw_returns[:, 0], results.returns[:, 0]
     spec = layout.morphology
     body = spec.full_body(layout.body(genome))
-    out = Path(out_dir) if out_dir else run_dir / EVALUATION_DIR
-    out.mkdir(parents=True, exist_ok=True)
     summary = {
         "run_dir": str(run_dir),
         "genome": which,
         "genome_source": provenance,
+        "scored": scored,
         "seed_set": seeds if seed is None else f"{seeds} (seed {seed})",
         "episodes": episodes,
         "augmentation": cfg.augmentation.name,
@@ -72,7 +96,7 @@ def evaluate_run(
         "body": body,
         "body_picture": str(
             save_body_picture(
-                body, out / f"body_{which}.png", title=f"{cfg.augmentation.name} ({which})"
+                body, out / f"body_{which}.png", title=f"{cfg.augmentation.name}: {scored}"
             )
         ),
     }
@@ -83,35 +107,114 @@ def evaluate_run(
     return summary
 
 
+def scored_label(provenance: dict) -> str:
+    """What was really scored, in words: ``"best_eval = the best-ever genome of generation
+    12"``, ``"best_eval: none yet, so the distribution mean of generation 3"``."""
+    asked, source, generation = provenance["genome"], provenance["source"], provenance["generation"]
+    what = "the distribution mean" if source == "mean" else "the best-ever sampled genome"
+    if provenance["note"].startswith("no "):
+        return f"{asked}: none yet, so {what} of generation {generation}"
+    return f"{asked} = {what} of generation {generation}"
+
+
+def writable_dir(path: Path, name: str) -> Path:
+    """``path``, created if missing, once a file could be written there.
+
+    Raises:
+        ValueError: it cannot be created or written (named as ``name``).
+    """
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as err:
+        raise ValueError(f"{name}={str(path)!r} cannot be written ({err.strerror or err})") from err
+    return path
+
+
+def _evaluate_in_batches(
+    evaluator, genome: np.ndarray, seeds: np.ndarray, progress: bool
+) -> EpisodeResults:
+    """The episodes in about :data:`PROGRESS_STEPS` batches, with a progress bar on stderr
+    (an episode's result depends only on its genome and seed: batches change nothing)."""
+    from tqdm.auto import tqdm
+
+    size = max(math.ceil(len(seeds) / PROGRESS_STEPS), 2 * evaluator.num_workers)
+    out = EpisodeResults.empty(len(seeds), 1, evaluator.config.layout.policy.obs_dim)
+    with tqdm(total=len(seeds), unit="episode", disable=not progress, file=sys.stderr) as bar:
+        for start in range(0, len(seeds), size):
+            batch = seeds[start : start + size]
+            genomes = np.repeat(genome[None], len(batch), 0)
+            out.put(slice(start, start + len(batch)), evaluator.evaluate(genomes, batch[:, None]))
+            bar.update(len(batch))
+    return out
+
+
 def _sample_std(values) -> float | None:
     """The sample std (ddof = 1); ``None`` for a single value."""
     return float(values.std(ddof=1)) if len(values) > 1 else None
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m morph_rl.evaluate", description=__doc__.split("\n\n")[0]
+        prog="python -m morph_rl.evaluate",
+        description="Score a trained genome over test episodes; write evaluation.json, a body "
+        "picture and an episode video.",
     )
     parser.add_argument("run_dir", help="a training run directory (with checkpoints/last.pt)")
-    parser.add_argument("--genome", default="best_eval", choices=["best_eval", "mean", "best_ever"])
-    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument(
+        "--genome",
+        default="best_eval",
+        choices=GENOME_CHOICES,
+        help="which genome: the best evaluated one, the distribution mean, or the best sampled "
+        "member (a run without the one asked for scores its mean, and says so; default: "
+        "%(default)s)",
+    )
+    parser.add_argument(
+        "--episodes", type=int, default=100, help="episodes to score (default: %(default)s)"
+    )
     parser.add_argument(
         "--seeds",
         default="test",
         choices=["test", "check"],
-        help="episode seed set: test (never seen in training, the default) or the solved check's",
+        help="episode seed set: test (never seen in training) or the solved check's "
+        "(default: %(default)s)",
     )
     parser.add_argument(
-        "--seed", type=int, default=None, help="another generator seed for the seed set"
+        "--seed",
+        type=int,
+        default=None,
+        help="another generator seed (>= 0) for the seed set (default: the set's own)",
     )
-    parser.add_argument("--backend", default="local", choices=["serial", "local", "ray"])
-    parser.add_argument("--num-workers", type=int, default=None)
-    parser.add_argument("--out", default=None, help="output folder (default: <run>/evaluation)")
-    parser.add_argument("--no-video", action="store_true")
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING)
+    parser.add_argument(
+        "--backend",
+        default="local",
+        choices=BACKENDS,
+        help="where episodes run (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--num-workers", type=int, default=None, help="worker processes (default: all cores)"
+    )
+    parser.add_argument(
+        "--out", default=None, help="output folder, created if missing (default: <run>/evaluation)"
+    )
+    parser.add_argument(
+        "--no-video", action="store_true", help="skip the episode video (default: record one)"
+    )
+    parser.add_argument(
+        "-q", "--quiet", action="store_true", help="no progress bar (default: one on stderr)"
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command; returns 0, or 2 with one line on stderr for a bad argument or run."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     try:
+        if args.num_workers is not None and args.num_workers < 1:
+            raise ValueError(f"--num-workers={args.num_workers} must be >= 1")
         s = evaluate_run(
             args.run_dir,
             args.genome,
@@ -122,14 +225,19 @@ def main(argv: list[str] | None = None) -> int:
             args.num_workers,
             args.out,
             not args.no_video,
+            progress=not args.quiet,
         )
     except (FileNotFoundError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
+        message = " ".join(str(err).split())
+        for name in ("episodes", "seed", "out_dir"):  # the arguments by their option's name
+            option = "--out" if name == "out_dir" else f"--{name}"
+            if message.startswith(f"{name}="):
+                message = option + message[len(name) :]
+        print(f"error: {message}", file=sys.stderr)
         return 2
-    source = s["genome_source"]
     print(
-        f"{s['augmentation']} / {s['genome']} genome ({source['source']} of generation "
-        f"{source['generation']}: {source['note']}) over {s['episodes']} {s['seed_set']} episodes"
+        f"{s['augmentation']} / {s['scored']} ({s['genome_source']['note']}), "
+        f"over {s['episodes']} {s['seed_set']} episodes"
     )
     std = "n/a" if s["raw_return_std"] is None else f"{s['raw_return_std']:.1f}"
     astd = "n/a" if s["return_std"] is None else f"{s['return_std']:.1f}"
