@@ -149,7 +149,7 @@ class Augmentation:
             if not math.isfinite(value):
                 raise ValueError(
                     f"name={self.name!r} gives factor {value} for {label}; expected a finite "
-                    "number (a member with a non-finite factor is scored worst)"
+                    "number for every body within the bounds"
                 )
 
     def factor(self, body: Mapping[str, float]) -> float:

@@ -323,7 +323,7 @@ def check_keys(cfg: DictConfig) -> None:
             if name not in node:
                 raise ConfigError(
                     f"{prefix}{name} is missing (deleted with ~{prefix}{name}?); every key of the "
-                    "config needs a value (null where it allows none)"
+                    "config needs a value"
                 )
 
     walk(cfg, _schema(), "")

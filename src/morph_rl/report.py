@@ -132,8 +132,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         report = write_report(args.dirs, args.out, solved=args.solved)
-    except FileNotFoundError as err:
-        parser.error(str(err))
+    except (FileNotFoundError, ValueError) as err:  # a missing directory, an unreadable file
+        print(f"error: {' '.join(str(err).split())}", file=sys.stderr)
+        return 2
     except NoRunsError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

@@ -50,6 +50,7 @@ from morph_rl.config import register_configs
 from morph_rl.evaluation.backends import local_cores
 from morph_rl.paths import CONFIG_DIR, OUTPUTS_DIR, REPO_ROOT
 from morph_rl.run_files import EVALUATION, PUBLISHED, SUMMARY
+from morph_rl.train import describe_config_error
 
 log = logging.getLogger(__name__)
 
@@ -100,7 +101,8 @@ def study_grid(experiment: str, overrides: Sequence[str]) -> tuple[list[dict[str
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
             cfg = compose("config", [f"experiment={experiment}"], return_hydra_config=True)
     except Exception as err:
-        raise ValueError(f"experiment={experiment!r} does not compose: {err}") from err
+        reason = describe_config_error(err, [f"experiment={experiment}"])
+        raise ValueError(f"experiment={experiment!r} does not compose: {reason}") from err
     for key, value in (cfg.hydra.sweeper.params or {}).items():
         grid[str(key)] = split_sweep(str(value))
     for override in overrides:
@@ -122,7 +124,8 @@ def study_grid(experiment: str, overrides: Sequence[str]) -> tuple[list[dict[str
             try:
                 build_run(compose("config", run_overrides))
             except Exception as err:
-                raise ValueError(f"run {_overrides(point)} is invalid: {err}") from err
+                reason = describe_config_error(err, run_overrides)
+                raise ValueError(f"run {_overrides(point)} is invalid: {reason}") from err
     return points, plain
 
 

@@ -67,7 +67,9 @@ class RunDirectories:
 
     def _record(self, path: Any) -> None:
         path = Path(str(path)).resolve()
-        if not path.exists():
+        if not path.exists():  # Hydra creates it with its missing parents: the top one is ours
+            while not path.parent.exists():
+                path = path.parent
             _CALL.created.append(path)
 
     def on_run_start(self, config: Any, **kwargs: Any) -> None:
