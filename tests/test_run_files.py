@@ -46,3 +46,15 @@ def test_json_is_written_whole(tmp_path):
     path = write_json(tmp_path / "summary.json", {"status": "finished", "score": 1})
     assert json.loads(path.read_text()) == {"status": "finished", "score": 1}
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_json_is_strict_no_value_is_null(tmp_path):
+    import numpy as np
+
+    content = {"score": float("-inf"), "nested": {"x": [1.0, float("nan")]}, "n": np.float32(2)}
+    path = write_json(tmp_path / "summary.json", content)
+    assert json.loads(path.read_text(), parse_constant=pytest.fail) == {
+        "score": None,
+        "nested": {"x": [1.0, None]},
+        "n": 2.0,
+    }

@@ -41,7 +41,10 @@ def test_run_directories_are_named_by_their_grid_point(tmp_path):
     [
         (["nosuch"], "experiment='nosuch' does not compose"),
         (["smoke"], "has no hydra.sweeper.params"),
-        (["study_b", "augmentation=free,wide"], "Could not find 'augmentation/wide'"),
+        (
+            ["study_b", "augmentation=free,wide"],
+            "augmentation=wide is not an option of augmentation",
+        ),
         (["study_b", "max_env_steps=0"], "max_env_steps=0 must be > 0"),
     ],
 )

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import signal
+import socket
+import time
 from dataclasses import fields
 
 import numpy as np
 import pytest
 
 from morph_rl.evaluation.backends import RayEvaluator, make_evaluator
+from morph_rl.evaluation.ray_backend import init_ray_within, probe_address
 from morph_rl.evaluation.rollout import EpisodeResults, RolloutSpec
 from morph_rl.genome import GenomeLayout
 from morph_rl.morphology import LEGS
@@ -103,3 +107,45 @@ def test_an_initialized_ray_is_used_and_left_running(ray_evaluator):
     assert not other._owns_ray and other.num_workers == 2
     other.close()
     assert ray.is_initialized()
+
+
+def test_ray_init_leaves_the_process_s_sigterm_handler(ray_evaluator):
+    # Ray installs one that exits at once; the training command needs its own (a clean stop)
+    handler = signal.getsignal(signal.SIGTERM)
+    assert not getattr(handler, "__module__", "").startswith("ray")
+
+
+# -- an address no cluster answers: named, within the time limit -----------------------------------
+def test_an_address_nothing_listens_on_fails_within_the_timeout():
+    start = time.monotonic()
+    with pytest.raises(
+        ConnectionError, match=r"no Ray cluster answered at '127.0.0.1:1' within 1 s"
+    ):
+        probe_address("127.0.0.1:1", 1.0)
+    assert time.monotonic() - start < 5
+    probe_address("auto", 1.0)  # no port: left to ray.init
+
+
+class HangingRay:
+    """``ray.init`` that never returns (something listens, but no Ray cluster)."""
+
+    def init(self, **kwargs):
+        time.sleep(60)
+
+
+class FailingRay:
+    def init(self, **kwargs):
+        raise RuntimeError("version mismatch\nmore")
+
+
+def test_a_ray_init_that_hangs_or_fails_is_cut_short_and_named():
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        address = f"127.0.0.1:{server.getsockname()[1]}"
+        start = time.monotonic()
+        with pytest.raises(ConnectionError, match=f"{address}' did not let this process connect"):
+            init_ray_within(HangingRay(), {"address": address}, address, 2.0)
+        assert time.monotonic() - start < 6
+        with pytest.raises(ConnectionError, match=f"at '{address}': version mismatch$"):
+            init_ray_within(FailingRay(), {"address": address}, address, 2.0)

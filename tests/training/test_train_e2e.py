@@ -1,4 +1,5 @@
-"""train.py end to end, in subprocesses: smoke runs, sweeps, kill-and-resume, bad configs."""
+"""train.py end to end, in subprocesses: smoke runs, sweeps, kill-and-resume (a torn checkpoint
+included), a resumed wandb run, members with a non-finite factor, evaluation."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import sys
 import time
 
 import pytest
+import torch
 
 from ..helpers import ROOT, read_rows, run_train
 
@@ -55,11 +57,15 @@ def test_a_two_run_sweep(tmp_path, tiny):
     )
 
 
-def test_a_failed_run_does_not_stop_the_sweep(tmp_path, tiny):
+def test_a_failed_run_does_not_stop_the_sweep_but_fails_it(tmp_path, tiny):
     sweep = tmp_path / "sweep"
-    proc = run_train("-m", *tiny, "augmentation.name=wide,free", f"hydra.sweep.dir={sweep}")
-    assert "unknown augmentation 'wide'" in proc.stderr + proc.stdout
-    assert not (sweep / "0" / "metrics.jsonl").exists()
+    proc = run_train(
+        "-m", *tiny, "augmentation.name=wide,free", f"hydra.sweep.dir={sweep}", check=False
+    )
+    assert proc.returncode == 2  # every failed job was a refused config
+    assert "1 of 2 sweep jobs failed:" in proc.stderr
+    assert "augmentation.name='wide' is not a registered augmentation" in proc.stderr
+    assert not (sweep / "0").exists()  # the refused job's directory is not left behind
     assert len(read_rows(sweep / "1")) == 3
 
 
@@ -105,7 +111,7 @@ def strip_time(rows):
     return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]
 
 
-def test_killed_and_resumed_run_ends_with_the_same_numbers(tmp_path):
+def test_killed_and_resumed_run_ends_with_the_same_numbers_even_with_a_torn_checkpoint(tmp_path):
     overrides = ["debug=tiny", "logger=none", "generations=8", "eval.every=3"]
     reference = tmp_path / "reference"
     run_train(*overrides, f"hydra.run.dir={reference}")
@@ -130,30 +136,66 @@ def test_killed_and_resumed_run_ends_with_the_same_numbers(tmp_path):
     proc.wait()
     done = len(read_rows(killed))
     assert 4 <= done < 8, "the kill must land mid-run"
-    assert json.loads((killed / "summary.json").read_text())["status"] == "running"
+    summary = json.loads((killed / "summary.json").read_text())
+    last = killed / "checkpoints" / "last.pt"
+    saved = torch.load(last, weights_only=False)["state"]["generation"]
+    assert (summary["status"], summary["generations_done"]) == ("running", saved)
 
-    run_train(f"resume={killed}")
+    # the last write torn as well: the run resumes from the checkpoint before it
+    last.write_bytes(last.read_bytes()[:1000])
+    proc = run_train(f"resume={killed}")
+    assert f"checkpoint {last} cannot be read" in proc.stdout
+    assert f"resumed {killed} at generation {saved - 1}" in proc.stdout
     assert strip_time(read_rows(killed)) == strip_time(read_rows(reference))
     assert json.loads((killed / "summary.json").read_text())["status"] == "finished"
 
 
-@pytest.mark.parametrize(
-    ("override", "message"),
-    [
-        ("es.population_size=7", "es.population_size=7 must be even"),
-        ("augmentation=wide", "Could not find 'augmentation/wide'"),
-        ("eval.episodes=-2", "eval.episodes=-2 must be >= 1"),
-        ("es.popsize=3", "popsize"),
-    ],
-)
-def test_bad_configs_fail_with_a_clear_message_before_any_rollout(
-    tmp_path, tiny, override, message
-):
+def test_a_resumed_run_continues_the_same_offline_wandb_run(tmp_path):
+    from wandb.proto import wandb_internal_pb2
+    from wandb.sdk.internal.datastore import DataStore
+
     run_dir = tmp_path / "run"
-    proc = run_train(*tiny, override, f"hydra.run.dir={run_dir}", check=False)
-    assert proc.returncode != 0
-    assert message in proc.stderr + proc.stdout
-    assert not (run_dir / "metrics.jsonl").exists()
+    tiny = ["debug=tiny", "evaluator=serial", "media.video=false", "logger.progress_bar=false"]
+    run_train(*tiny, "generations=2", f"hydra.run.dir={run_dir}")
+    run_train(f"resume={run_dir}", "generations=4")
+    runs = []
+    for directory in sorted((run_dir / "wandb").glob("offline-run-*")):
+        (path,) = directory.glob("run-*.wandb")
+        store, run_id, steps = DataStore(), None, []
+        store.open_for_scan(str(path))
+        while (data := store.scan_data()) is not None:
+            record = wandb_internal_pb2.Record()
+            record.ParseFromString(data)
+            kind = record.WhichOneof("record_type")
+            if kind == "run":
+                run_id = record.run.run_id
+            elif kind == "history":
+                items = {
+                    "/".join(item.nested_key) or item.key: json.loads(item.value_json)
+                    for item in record.history.item
+                }
+                steps.append((record.history.step.num, items["generation"]))
+        runs.append((run_id, steps))
+    # two processes, one wandb run: the same id, the steps (generations) going on
+    assert [run_id for run_id, _ in runs] == [runs[0][0]] * 2
+    assert [steps for _, steps in runs] == [[(1, 1), (2, 2)], [(3, 3), (4, 4)]]
+
+
+def test_a_member_whose_factor_is_not_finite_is_scored_worst_and_the_run_goes_on(tmp_path):
+    run_dir = tmp_path / "run"
+    run_train(
+        "debug=tiny",
+        "logger=csv",
+        "evaluator=serial",
+        "media.video=false",
+        "augmentation.module=tests.user_augmentations",
+        "augmentation.name=test_nan_inside",  # finite at the stock body and the corners only
+        f"hydra.run.dir={run_dir}",
+    )
+    rows = read_rows(run_dir)
+    assert len(rows) == 3 and sum(r["train/failed_episodes"] for r in rows) > 0
+    assert all(r["es/num_invalid_fitness"] == r["train/failed_episodes"] for r in rows)
+    assert json.loads((run_dir / "summary.json").read_text())["status"] == "finished"
 
 
 def test_evaluate_command_scores_and_draws_a_run(tmp_path, tiny):
@@ -184,14 +226,6 @@ def test_evaluate_command_scores_and_draws_a_run(tmp_path, tiny):
     assert result["episodes"] == 4 and math.isfinite(result["raw_return_mean"])
     assert (run_dir / "evaluation" / "body_mean.png").exists()
     assert (run_dir / "evaluation" / "episode_mean.mp4").stat().st_size > 1000
-    bad = subprocess.run(
-        [sys.executable, "-m", "morph_rl.evaluate", str(tmp_path / "nothing")],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert bad.returncode == 2 and "no config.yaml" in bad.stderr
 
 
 def test_same_seed_same_run_whatever_the_number_of_workers(tmp_path, tiny):

@@ -1,0 +1,268 @@
+"""Every bad input is refused in one clear line: exit code 2, one line on stderr that names the
+key (or option) and its value, no traceback, and no run directory left behind.
+
+The training command is run through its entry point (``morph_rl.train.main``, what ``train.py``
+calls) in this process, which is what keeps some forty inputs to seconds; a few of them run
+through ``train.py`` itself, and the other commands' through their own ``main``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from morph_rl import evaluate, report, study
+from morph_rl import train as train_command
+
+from .helpers import ROOT, run_train
+
+TINY = ["debug=tiny", "logger=csv", "evaluator=serial"]
+USER = "augmentation.module=tests.user_augmentations"
+
+#: (overrides, what the line must say): each run with TINY in a fresh hydra.run.dir.
+BAD_TRAIN_INPUTS = [
+    # Hydra's own composition errors, in one line
+    (["es.popsize=3"], "es.popsize=3 is not a key of the config; did you mean es.population_size?"),
+    (["es.population_size=lots"], "es.population_size=lots has the wrong type"),
+    (["generations=1.5"], "generations=1.5 has the wrong type"),
+    (["policy.body_conditioned=maybe"], "policy.body_conditioned=maybe has the wrong type"),
+    (["augmentation=wide"], "augmentation=wide is not an option of augmentation; expected one of"),
+    (["augmentation=symetric"], "augmentation=symetric is not an option of augmentation; did you"),
+    (["seed=["], "'seed=[' is not an override Hydra can parse"),
+    (["+seed=2"], "+seed: seed is already a key of the config"),
+    # keys the schema does not have, however they were added, and deleted ones
+    (["+nosuchkey=1"], "nosuchkey=1 is not a key of the config"),
+    (
+        ["+es.sigma_intt=0.1"],
+        "es.sigma_intt=0.1 is not a key of the config; did you mean es.policy",
+    ),
+    (
+        ["++eval.episode=4"],
+        "eval.episode=4 is not a key of the config; did you mean eval.episodes?",
+    ),
+    (["~seed"], "seed is missing"),
+    # a non-finite float anywhere
+    (["shaping.solved_bonus=nan"], "shaping.solved_bonus=nan; expected a finite number"),
+    (["shaping.solved_threshold=nan"], "shaping.solved_threshold=nan"),
+    (["time_limit_minutes=inf"], "time_limit_minutes=inf"),
+    (["es.policy.learning_rate=nan"], "es.policy.learning_rate=nan"),
+    (["+morphology.bounds.leg1_top_w=[1,nan]"], "morphology.bounds.leg1_top_w=[1.0, nan]"),
+    (["augmentation=symmetric", "augmentation.params.rho=inf"], "augmentation.params.rho=inf"),
+    # negative counts and seeds, values out of range
+    (["seed=-1"], "seed=-1 must be >= 0"),
+    (["eval.seed=-1"], "eval.seed=-1 must be >= 0"),
+    (["generations=0"], "generations=0 must be >= 1"),
+    (["es.population_size=-4"], "es.population_size=-4 must be an int >= 2"),
+    (["es.population_size=7"], "es.population_size=7 must be even with antithetic sampling"),
+    (["eval.episodes=-2"], "eval.episodes=-2 must be >= 1"),
+    (["evaluator.num_workers=-1"], "evaluator.num_workers=-1 must be an integer >= 1"),
+    (["media.video_max_steps=0"], "media.video_max_steps=0 must be >= 1"),
+    (["policy.hidden=[0]"], "policy.hidden=[0]; expected layer sizes >= 1"),
+    (["env.max_episode_steps=0"], "env.max_episode_steps=0 must be >= 1"),
+    (["evaluator.ray_connect_timeout_s=0"], "evaluator.ray_connect_timeout_s=0.0 must be > 0"),
+    (["+morphology.bounds.leg1_top_w=[12,4]"], "morphology.bounds.leg1_top_w=[12.0, 4.0]"),
+    (["augmentation=symmetric", "augmentation.params.rho=-1"], "augmentation.params.rho=-1"),
+    # names that must be registered, choices
+    (["augmentation.name=wide"], "augmentation.name='wide' is not a registered augmentation"),
+    (["env.terrain=moon"], "env.terrain='moon'; expected one of"),
+    (["es.name=sgd"], "es.name='sgd'"),
+    (["morphology.name=wings"], "morphology.name='wings' is not a morphology"),
+    (["policy.activation=relu6"], "policy.activation='relu6'; expected one of"),
+    (["logger.wandb.mode=sometimes"], "logger.wandb.mode='sometimes'; expected one of"),
+    (["+morphology.bounds.nosuch=[1,2]"], "morphology.bounds names ['nosuch']"),
+    (["augmentation.module=no_such_module"], "augmentation.module='no_such_module' cannot"),
+    # bad combinations
+    (["policy.obs_norm=true", "morphology.evolve=body"], "policy.obs_norm=True needs evolving"),
+    (["morphology.evolve=body"], "morphology.policy_from=None; expected a run directory"),
+    (["morphology.evolve=body", "morphology.policy_from={tmp}/gone"], "policy_from='{tmp}/gone'"),
+    (["evaluator.num_workers=2"], "evaluator.num_workers=2 with backend 'serial'"),
+    (["evaluator.ray_address=auto"], "evaluator.ray_address='auto' is only used by backend 'ray'"),
+    (["evaluator=local", "evaluator.num_slots=0"], "evaluator.num_slots=0 must be >= 1"),
+    # a user's augmentation, checked on the stock body and the corners of the bounds
+    ([USER, "augmentation.name=test_nan"], "augmentation.name='test_nan' gives factor nan for"),
+    ([USER, "augmentation.name=test_text"], "augmentation.name='test_text' gives 'tall' for"),
+    (
+        [USER, "augmentation.name=test_inf_at_a_corner"],
+        "gives factor inf for the corner of the bounds (leg1_top_w=2,",
+    ),
+    # resume
+    (["resume={tmp}/gone/run"], "resume='{tmp}/gone/run': no config.yaml in"),
+]
+
+
+def check_refused(code: int, out: str, err: str, message: str) -> str:
+    """Exit code 2 and one line on stderr that says ``message``, no traceback."""
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, (code, out[-2000:], err[-2000:])
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ") and message in lines[0], lines[0]
+    assert "Traceback" not in out + err
+    return lines[0]
+
+
+def train_main(capfd, *args: str) -> tuple[int, str, str]:
+    """``train.py <args>`` through its entry point in this process: (exit code, out, err)."""
+    capfd.readouterr()
+    code = train_command.main(list(args))
+    out, err = capfd.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"), BAD_TRAIN_INPUTS, ids=[" ".join(o) for o, _ in BAD_TRAIN_INPUTS]
+)
+def test_a_bad_config_is_one_line_exit_2_and_leaves_no_run(tmp_path, capfd, overrides, message):
+    overrides = [o.replace("{tmp}", str(tmp_path)) for o in overrides]
+    run_dir = tmp_path / "out" / "run"
+    code, out, err = train_main(capfd, *TINY, *overrides, f"hydra.run.dir={run_dir}")
+    check_refused(code, out, err, message.replace("{tmp}", str(tmp_path)))
+    assert not list(tmp_path.iterdir())  # neither the run directory nor a resume's
+
+
+def test_debug_shows_the_traceback(tmp_path, capfd, monkeypatch):
+    monkeypatch.setenv("MORPH_RL_DEBUG", "1")
+    with pytest.raises(ValueError, match="seed=-1 must be >= 0"):
+        train_command.main([*TINY, "seed=-1", f"hydra.run.dir={tmp_path / 'run'}"])
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    """A tiny finished run (3 generations) the resume and evaluate cases start from."""
+    run_dir = tmp_path_factory.mktemp("finished") / "run"
+    run_train(*TINY, "media.video=false", f"hydra.run.dir={run_dir}")
+    return run_dir
+
+
+def snapshot(run_dir: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(run_dir)): p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+
+
+def test_a_resume_that_would_change_the_run_is_refused_with_what_it_may_change(finished_run, capfd):
+    before = snapshot(finished_run)
+    code, out, err = train_main(
+        capfd,
+        f"resume={finished_run}",
+        "augmentation=symmetric",
+        "es.population_size=16",
+        "seed=7",
+        "generations=5",
+    )
+    line = check_refused(code, out, err, f"resume='{finished_run}' cannot change seed=7")
+    assert "augmentation.name='symmetric' (the run's: 'free')" in line
+    assert "es.population_size=16 (the run's: 8)" in line
+    assert "a resume may change only generations, time_limit_minutes" in line
+    assert "evaluator.*" in line and "generations=5" not in line
+    after = snapshot(finished_run)  # the run is left as it was (Hydra's .hydra/ aside)
+    assert {k: v for k, v in after.items() if not k.startswith(".hydra")} == {
+        k: v for k, v in before.items() if not k.startswith(".hydra")
+    }
+
+
+def test_a_resume_may_repeat_the_run_s_own_values(finished_run, capfd):
+    # what a study's resume does: the run's own overrides again, a larger budget
+    code, out, err = train_main(capfd, f"resume={finished_run}", *TINY, "seed=0", "generations=3")
+    assert code == 0, err
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["es.popsize=3"], "es.popsize=3 is not a key of the config"),
+        (["+es.sigma_intt=0.1"], "did you mean es.policy.sigma_init?"),
+        (["seed=-1"], "seed=-1 must be >= 0"),
+    ],
+)
+def test_train_py_itself_refuses_in_one_line(tmp_path, overrides, message):
+    run_dir = tmp_path / "run"
+    proc = run_train(*TINY, *overrides, f"hydra.run.dir={run_dir}", check=False)
+    check_refused(proc.returncode, proc.stdout, proc.stderr, message)
+    assert not run_dir.exists()
+
+
+def test_train_py_refuses_a_resume_in_one_line(finished_run):
+    proc = run_train(f"resume={finished_run}", "augmentation=small", check=False)
+    check_refused(proc.returncode, proc.stdout, proc.stderr, "cannot change augmentation.name=")
+    assert (finished_run / "checkpoints" / "last.pt").exists()
+
+
+def test_an_unreachable_ray_address_fails_in_time_naming_it(tmp_path):
+    run_dir = tmp_path / "run"
+    overrides = ["evaluator=ray", "evaluator.ray_address=127.0.0.1:1"]
+    proc = run_train(
+        "debug=tiny",
+        "logger=csv",
+        *overrides,
+        "evaluator.ray_connect_timeout_s=5",
+        f"hydra.run.dir={run_dir}",
+        check=False,
+        timeout=60,
+    )
+    line = check_refused(proc.returncode, proc.stdout, proc.stderr, "evaluator.ray_address=")
+    assert "'127.0.0.1:1'" in line and "within 5 s" in line
+    assert not run_dir.exists()
+
+
+# -- the other commands ------------------------------------------------------------------------
+def torn(run_dir: Path, tmp_path: Path) -> Path:
+    """A copy of ``run_dir`` whose two checkpoints are cut short."""
+    copy = tmp_path / "torn"
+    shutil.copytree(run_dir, copy)
+    for name in ("last.pt", "previous.pt"):
+        path = copy / "checkpoints" / name
+        path.write_bytes(path.read_bytes()[:100])
+    return copy
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["{missing}"], "no config.yaml in"),
+        (["{run}", "--episodes", "0"], "--episodes=0 must be >= 1"),
+        (["{run}", "--seed", "-1"], "--seed=-1 must be >= 0"),
+        (["{run}", "--num-workers", "0"], "--num-workers=0 must be >= 1"),
+        (["{run}", "--out", "/proc/no/such/dir"], "--out='/proc/no/such/dir' cannot be written"),
+        (["{torn}"], "checkpoints/last.pt cannot be read"),
+    ],
+)
+def test_evaluate_refuses_bad_input_before_any_episode(
+    finished_run, tmp_path, capfd, args, message
+):
+    torn_run = torn(finished_run, tmp_path) if "{torn}" in args else None
+    paths = {"{run}": str(finished_run), "{missing}": str(tmp_path / "nothing")}
+    paths["{torn}"] = str(torn_run)
+    capfd.readouterr()
+    code = evaluate.main([paths.get(a, a) for a in args] + ["--backend", "serial", "-q"])
+    out, err = capfd.readouterr()
+    line = check_refused(code, out, err, message)
+    if torn_run is not None:
+        assert "previous.pt" in line  # both files are named
+    assert not (finished_run / "evaluation").exists()
+
+
+def test_report_and_study_refuse_in_one_line(tmp_path, capfd):
+    capfd.readouterr()
+    code = report.main([str(tmp_path / "nothing")])
+    check_refused(code, *capfd.readouterr(), "no such directory")
+    out = tmp_path / "study"
+    code = study.main(["study_b", "+es.sigma_intt=0.1", "--out", str(out)])
+    check_refused(code, *capfd.readouterr(), "es.sigma_intt=0.1 is not a key of the config")
+    code = study.main(["nosuch", "--out", str(out)])
+    check_refused(code, *capfd.readouterr(), "experiment=nosuch is not an option of experiment")
+    assert not out.exists()
+
+
+def test_evaluate_py_itself_refuses_in_one_line(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "morph_rl.evaluate", str(tmp_path / "nothing")],
+        cwd=ROOT,
+        env=dict(os.environ, SDL_VIDEODRIVER="dummy"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    check_refused(proc.returncode, proc.stdout, proc.stderr, "no config.yaml in")

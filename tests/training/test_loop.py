@@ -1,0 +1,55 @@
+"""The loop's bookkeeping: an evaluation with no finite score, and what a resume may change."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from morph_rl.composition import ConfigError, build_run
+from morph_rl.evaluation.rollout import EpisodeResults
+from morph_rl.training.loop import Trainer, command_line_keys, resolve_run
+from morph_rl.training.state import summary_fields, write_summary
+
+from ..helpers import compose_config
+
+
+class FailingEvaluator:
+    """Every episode failed (a non-finite factor or return): NaN scores."""
+
+    def evaluate(self, genomes, seeds, fitness_rule=None) -> EpisodeResults:
+        results = EpisodeResults.empty(*np.shape(seeds), 24)
+        results.failed[:] = True
+        results.lengths[:] = 10
+        return results
+
+
+def test_an_evaluation_without_a_finite_score_keeps_no_best_eval(tmp_path):
+    cfg = compose_config("debug=tiny", "logger=csv")
+    trainer = Trainer(cfg, build_run(cfg), tmp_path)
+    metrics = trainer.evaluate(FailingEvaluator())
+    assert trainer.state.best_eval is None and math.isnan(metrics["eval/best_score"])
+    write_summary(tmp_path, summary_fields(cfg, trainer.state), "running")
+    summary = json.loads((tmp_path / "summary.json").read_text(), parse_constant=pytest.fail)
+    assert summary["best_eval_raw_return"] is None and summary["score"] is None
+
+
+def test_a_resume_takes_the_keys_the_command_line_sets(tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    saved = compose_config("debug=tiny", "augmentation=symmetric")
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    base = compose_config()
+    cfg = compose_config(f"resume={run_dir}", "debug=tiny", "generations=9", "evaluator=serial")
+    overrides = ["debug=tiny", "generations=9", "evaluator=serial"]
+    keys = command_line_keys(cfg, overrides, base)
+    assert "generations" in keys and "evaluator.backend" in keys and "es.population_size" in keys
+    resumed, was_resumed = resolve_run(cfg, run_dir, overrides, base)
+    assert was_resumed and resumed.generations == 9 and resumed.evaluator.backend == "serial"
+    assert resumed.augmentation.name == "symmetric"  # not named: the run's own
+    cfg = compose_config(f"resume={run_dir}", "augmentation=free", "seed=0")
+    with pytest.raises(ConfigError, match=r"cannot change augmentation.name='free' \(the run's"):
+        resolve_run(cfg, run_dir, ["augmentation=free", "seed=0"], base)
