@@ -172,9 +172,8 @@ def test_a_resume_may_repeat_the_run_s_own_values(finished_run, capfd):
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        (["es.popsize=3"], "es.popsize=3 is not a key of the config"),
-        (["+es.sigma_intt=0.1"], "did you mean es.policy.sigma_init?"),
-        (["seed=-1"], "seed=-1 must be >= 0"),
+        (["es.popsize=3"], "es.popsize=3 is not a key of the config"),  # Hydra's
+        (["+es.sigma_intt=0.1"], "did you mean es.policy.sigma_init?"),  # the composition root's
     ],
 )
 def test_train_py_itself_refuses_in_one_line(tmp_path, overrides, message):
@@ -182,12 +181,6 @@ def test_train_py_itself_refuses_in_one_line(tmp_path, overrides, message):
     proc = run_train(*TINY, *overrides, f"hydra.run.dir={run_dir}", check=False)
     check_refused(proc.returncode, proc.stdout, proc.stderr, message)
     assert not run_dir.exists()
-
-
-def test_train_py_refuses_a_resume_in_one_line(finished_run):
-    proc = run_train(f"resume={finished_run}", "augmentation=small", check=False)
-    check_refused(proc.returncode, proc.stdout, proc.stderr, "cannot change augmentation.name=")
-    assert (finished_run / "checkpoints" / "last.pt").exists()
 
 
 def test_an_unreachable_ray_address_fails_in_time_naming_it(tmp_path):

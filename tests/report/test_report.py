@@ -139,10 +139,8 @@ def test_no_runs_found(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main([str(tmp_path / "empty")]) == 1
     assert "no run directories" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as err:
-        main([str(tmp_path / "missing")])
-    assert err.value.code == 2
-    assert "no such directory" in capsys.readouterr().err
+    assert main([str(tmp_path / "missing")]) == 2
+    assert capsys.readouterr().err == f"error: no such directory: {tmp_path / 'missing'}\n"
 
 
 def test_all_runs_skipped_is_an_error(tmp_path, capsys):
