@@ -69,15 +69,18 @@ def interrupt(tmp_path: Path, signum: int, ready, *overrides: str) -> tuple[int,
 
 def assert_interrupted(run_dir: Path, code: int, stderr: str, signum: int) -> int:
     """Exit 130 / 143, the summary at ``interrupted`` with the generations the checkpoint
-    holds (and ``metrics.jsonl``), and the resume command; returns those generations."""
+    holds, and the resume command; returns those generations."""
     name = signal.Signals(signum).name
     assert code == 128 + signum, stderr
     summary = json.loads((run_dir / "summary.json").read_text())
     assert (summary["status"], summary["signal"]) == ("interrupted", name)
     rows = read_rows(run_dir) if (run_dir / "metrics.jsonl").exists() else []
     checkpoint = run_dir / "checkpoints" / "last.pt"
-    saved = torch.load(checkpoint, weights_only=False)["state"]["generation"] if rows else 0
-    assert summary["generations_done"] == len(rows) == saved
+    saved = 0
+    if checkpoint.exists():
+        saved = torch.load(checkpoint, weights_only=False)["state"]["generation"]
+    assert summary["generations_done"] == saved
+    assert len(rows) in (saved, saved + 1)  # a row logged just before its checkpoint
     assert "Traceback" not in stderr
     assert f"interrupted by {name} with {saved} saved generations" in stderr
     assert f"resume with: python train.py resume={run_dir}" in stderr
@@ -100,10 +103,10 @@ def test_sigint_and_sigterm_end_a_run_cleanly_at_start_up_and_mid_run(tmp_path, 
     )
     assert_interrupted(run_dir, code, stderr, at_start)
 
-    # mid-run: the interrupted run resumed, stopped again after two more saved generations
+    # mid-run: the interrupted run resumed, stopped again after two or more saved generations
     def two_more(pid: int) -> bool:
         path = run_dir / "metrics.jsonl"
-        return path.exists() and len(path.read_text().splitlines()) >= 2
+        return path.exists() and len(path.read_text().splitlines()) >= 3
 
     code, stderr = interrupt(tmp_path, mid_run, two_more, f"resume={run_dir}")
     assert assert_interrupted(run_dir, code, stderr, mid_run) >= 2
