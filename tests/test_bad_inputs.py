@@ -65,7 +65,19 @@ BAD_TRAIN_INPUTS = [
     (["policy.hidden=[0]"], "policy.hidden=[0]; expected layer sizes >= 1"),
     (["env.max_episode_steps=0"], "env.max_episode_steps=0 must be >= 1"),
     (["evaluator.ray_connect_timeout_s=0"], "evaluator.ray_connect_timeout_s=0.0 must be > 0"),
-    (["+morphology.bounds.leg1_top_w=[12,4]"], "morphology.bounds.leg1_top_w=[12.0, 4.0]"),
+    (["+morphology.bounds.leg1_top_w=[12,4]"], "leg1_top_w=[12.0, 4.0]: body parameter"),
+    (["+morphology.bounds.leg1_top_w=[9,9]"], "leg1_top_w': low=9.0 must be < high=9.0"),
+    (["max_env_steps=0"], "max_env_steps=0 must be > 0"),
+    (["evaluator.episodes_per_member=0"], "evaluator.episodes_per_member=0 must be >= 1"),
+    (["evaluator.num_workers=0"], "evaluator.num_workers=0 must be an integer >= 1"),
+    # a constructor's rule, named by the config key
+    (["es.policy.sigma_init=-1"], "es.policy.sigma_init=-1.0 must be > 0"),
+    (["es.body.optimizer=rmsprop"], "es.body.optimizer='rmsprop'"),
+    (["es=openes", "es.options.sigma_decay=2"], "es.options.sigma_decay=2"),
+    (["es=openes", "+es.options.sigma=1"], "unexpected keyword arguments ['sigma']"),
+    (["es=cmaes", "es.antithetic=true"], "es.antithetic=True is not applicable"),
+    (["shaping.fall_penalty=inf"], "shaping.fall_penalty=inf; expected a finite number"),
+    (["augmentation=small", "+augmentation.params.rho=1"], "are bad params of augmentation"),
     (["augmentation=symmetric", "augmentation.params.rho=-1"], "augmentation.params.rho=-1"),
     # names that must be registered, choices
     (["augmentation.name=wide"], "augmentation.name='wide' is not a registered augmentation"),
@@ -74,6 +86,7 @@ BAD_TRAIN_INPUTS = [
     (["morphology.name=wings"], "morphology.name='wings' is not a morphology"),
     (["policy.activation=relu6"], "policy.activation='relu6'; expected one of"),
     (["logger.wandb.mode=sometimes"], "logger.wandb.mode='sometimes'; expected one of"),
+    (["evaluator.backend=cloud"], "evaluator.backend='cloud'; expected one of"),
     (["+morphology.bounds.nosuch=[1,2]"], "morphology.bounds names ['nosuch']"),
     (["augmentation.module=no_such_module"], "augmentation.module='no_such_module' cannot"),
     # bad combinations

@@ -59,58 +59,8 @@ def test_fixed_morphology_evolves_only_the_policy():
     assert parts.layout.num_params == 2804 and parts.layout.body_size == 0
 
 
-@pytest.mark.parametrize(
-    ("overrides", "match"),
-    [
-        (["augmentation.name=wide"], "augmentation.name='wide' is not a registered augmentation"),
-        (["es.population_size=7"], "es.population_size=7 must be even with antithetic"),
-        (
-            ["+morphology.bounds.leg1_top_w=[9,9]"],
-            r"leg1_top_w=\[9.0, 9.0\]: .*low=9.0 must be < high=9.0",
-        ),
-        (
-            ["+morphology.bounds.leg1_top_w=[12,4]"],
-            r"leg1_top_w=\[12.0, 4.0\]: .*low=12.0 must be < high=4.0",
-        ),
-        (["eval.episodes=-1"], "eval.episodes=-1 must be >= 1"),
-        (["max_env_steps=0"], "max_env_steps=0 must be > 0"),
-        (["evaluator.episodes_per_member=0"], "evaluator.episodes_per_member=0 must be >= 1"),
-        (["env.terrain=moon"], "env.terrain='moon'"),
-        (["es.name=sgd"], "es.name='sgd'"),
-        (["morphology.name=wings"], "morphology.name='wings' is not a morphology"),
-        (["augmentation=small", "+augmentation.params.rho=1"], "bad params"),
-        # a constructor's rule, named by the config key
-        (["es.policy.sigma_init=-1"], "es.policy.sigma_init=-1.0 must be > 0"),
-        (["es.body.optimizer=rmsprop"], "es.body.optimizer='rmsprop'"),
-        (["es=openes", "es.options.sigma_decay=2"], "es.options.sigma_decay=2"),
-        (
-            ["es=openes", "+es.options.sigma=1"],
-            r"es.options=.*unexpected keyword arguments \['sigma'\]",
-        ),
-        (["es=cmaes", "es.antithetic=true"], "es.antithetic=True is not applicable"),
-        (["evaluator.num_workers=0"], "evaluator.num_workers=0 must be an integer >= 1"),
-        (["evaluator.backend=cloud"], "evaluator.backend='cloud'; expected one of"),
-        (["augmentation.module=no_such_module"], "augmentation.module='no_such_module' cannot"),
-        (["shaping.fall_penalty=inf"], "shaping.fall_penalty=inf; expected a finite number"),
-        (["logger.wandb.mode=sometimes"], "logger.wandb.mode='sometimes'; expected one of"),
-    ],
-)
-def test_bad_values_fail_before_any_rollout(overrides, match):
-    with pytest.raises(ValueError, match=match):
-        build_run(compose_config(*overrides))
-
-
-@pytest.mark.parametrize(
-    ("override", "match"),
-    [
-        ("es.popsize=8", "popsize"),  # unknown key
-        ("es.population_size=lots", "population_size"),  # wrong type
-        ("augmentation=wide", "augmentation"),  # no such choice
-    ],
-)
-def test_unknown_keys_and_wrong_types_fail_at_composition(override, match):
-    with pytest.raises(Exception, match=match):
-        compose_config(override)
+# a bad value, an unknown key, a wrong type or a missing option: tests/test_bad_inputs.py, through
+# the training command (whose composition root is build_run)
 
 
 def test_the_es_files_spell_out_the_code_s_defaults():
