@@ -1,9 +1,12 @@
-"""The loop's bookkeeping: an evaluation with no finite score, and what a resume may change."""
+"""The loop's bookkeeping: an evaluation with no finite score, what a resume may change, and an
+interrupt while a finished generation is recorded."""
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import signal
 
 import numpy as np
 import pytest
@@ -11,6 +14,8 @@ from omegaconf import OmegaConf
 
 from morph_rl.composition import ConfigError, build_run
 from morph_rl.evaluation.rollout import EpisodeResults
+from morph_rl.interrupts import Interrupted, signals_as_interrupts
+from morph_rl.training.loggers import Loggers
 from morph_rl.training.loop import Trainer, command_line_keys, resolve_run
 from morph_rl.training.state import summary_fields, write_summary
 
@@ -53,3 +58,20 @@ def test_a_resume_takes_the_keys_the_command_line_sets(tmp_path):
     cfg = compose_config(f"resume={run_dir}", "augmentation=free", "seed=0")
     with pytest.raises(ConfigError, match=r"cannot change augmentation.name='free' \(the run's"):
         resolve_run(cfg, run_dir, ["augmentation=free", "seed=0"], base)
+
+
+def test_an_interrupt_while_a_generation_is_logged_waits_for_its_checkpoint(tmp_path, monkeypatch):
+    cfg = compose_config("debug=tiny", "logger=none", "evaluator=serial", "media.video=false")
+    log = Loggers.log
+
+    def log_then_interrupt(self, metrics, step):
+        log(self, metrics, step)
+        if step == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(Loggers, "log", log_then_interrupt)
+    with signals_as_interrupts(), pytest.raises(Interrupted):
+        Trainer(cfg, build_run(cfg), tmp_path).run(resumed=False)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["signal"] == "SIGTERM"
+    assert summary["generations_done"] == 2  # the logged generation is the checkpoint's too

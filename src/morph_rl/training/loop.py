@@ -367,9 +367,11 @@ class Trainer:
         cfg, state = self.cfg, self.state
         while state.generation < cfg.generations:
             metrics = self.generation(evaluator)
-            loggers.log(metrics, state.generation)
-            if state.generation % cfg.checkpoint.every == 0:
-                self.save()
+            # a finished generation is logged and checkpointed whole: an interrupt waits for it
+            with deferred_signals():
+                loggers.log(metrics, state.generation)
+                if state.generation % cfg.checkpoint.every == 0:
+                    self.save()
             if cfg.media.every and state.generation % cfg.media.every == 0:
                 self.media(loggers, f"gen{state.generation:05d}")
             if bar is not None:
@@ -386,10 +388,13 @@ class Trainer:
     def finish(self, evaluator: Evaluator, loggers: Loggers, reason: str | None) -> None:
         """Evaluate a last generation that was not (an early stop), checkpoint, draw."""
         state = self.state
+        final = None
         if not state.history or (reason and state.generation % self.cfg.eval.every):
             final = self.evaluate(evaluator)
-            loggers.log({**final, "train/env_steps": state.env_steps}, state.generation)
-        self.save()
+        with deferred_signals():  # the last row and its checkpoint, whole
+            if final is not None:
+                loggers.log({**final, "train/env_steps": state.env_steps}, state.generation)
+            self.save()
         self.media(loggers, "final")
 
 
