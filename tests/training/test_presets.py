@@ -1,0 +1,52 @@
+"""The training recipes of conf/preset/: each composes to the values it promises and trains end
+to end at ``debug=tiny``."""
+
+from __future__ import annotations
+
+import pytest
+
+from ..helpers import compose_config, read_rows, run_train
+
+
+def test_ha2019_is_the_reference_recipe():
+    cfg = compose_config("preset=ha2019")
+    assert cfg.preset_name == "ha2019"
+    assert cfg.es.population_size == 192
+    assert cfg.es.policy.learning_rate == 0.01
+    assert cfg.es.policy.sigma_init == 0.10
+    assert list(cfg.policy.hidden) == [40, 40]
+    assert not cfg.policy.obs_norm
+    assert cfg.shaping.action_cost == 0.0
+
+
+def test_fast_changes_only_the_learning_rate_the_observations_and_the_action_charge():
+    ha, fast = compose_config("preset=ha2019"), compose_config("preset=fast")
+    assert fast.preset_name == "fast"
+    assert fast.es.policy.learning_rate == 3 * ha.es.policy.learning_rate
+    assert fast.policy.obs_norm and fast.shaping.action_cost == 0.028
+    assert fast.es.population_size == 128
+    # the body's optimizer follows the policy's learning rate in both (an interpolation)
+    assert fast.es.body.learning_rate == fast.es.policy.learning_rate
+    assert ha.es.body.learning_rate == ha.es.policy.learning_rate
+    assert fast.env == ha.env and fast.augmentation == ha.augmentation
+
+
+def test_the_learning_speed_experiment_runs_the_fast_preset_serially_to_a_cap():
+    cfg = compose_config("experiment=learning_speed")
+    assert cfg.preset_name == "fast" and cfg.stop_when_solved
+    assert cfg.evaluator.backend == "serial" and cfg.max_env_steps == 20_000_000
+
+
+@pytest.mark.parametrize("preset", ["fast"])
+def test_a_preset_trains_end_to_end_at_debug_tiny(preset, tmp_path):
+    run_train(
+        f"preset={preset}",
+        "debug=tiny",
+        "logger=csv",
+        "media.video=false",
+        "generations=3",
+        f"hydra.run.dir={tmp_path}",
+    )
+    rows = read_rows(tmp_path)
+    assert [r["generation"] for r in rows if "train/fitness_mean" in r] == [1, 2, 3]
+    assert (tmp_path / "checkpoints").is_dir() or any(tmp_path.glob("checkpoint*"))
