@@ -187,9 +187,7 @@ def _f2(rows) -> dict[str, Any]:
         "runs": len(rows),
         "env_steps": sample_stats(solved),
         "median": float(np.median(solved)) if solved else None,
-        "verdict": "reproduced"
-        if rows and len(solved) == len(rows)
-        else ("not reproduced" if not solved else "inconclusive"),
+        "verdict": all_runs([math.isfinite(s) for s in steps]),
     }
 
 

@@ -37,13 +37,17 @@ RECIPE_KEYS = (
     "es.name",
     "es.population_size",
     "es.policy.learning_rate",
+    "es.policy.learning_rate_decay",
     "es.policy.sigma_init",
+    "es.weight_decay",
     "es.body.learning_rate",
     "es.body.sigma_init",
     "policy.hidden",
     "policy.obs_norm",
     "evaluator.episodes_per_member",
     "shaping.fall_penalty",
+    "shaping.action_cost",
+    "shaping.max_episode_steps",
 )
 
 

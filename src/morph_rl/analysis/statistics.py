@@ -5,7 +5,8 @@ run of one group lies beyond every run of the other. Beside it the exact two-sid
 test of the difference of the means is reported (:func:`permutation_p`); with three runs a
 group the smallest p it can give is 0.1, so the range rule, not a 5 % level, decides. A claim
 that holds under the rule is *reproduced*, one whose opposite holds is *not reproduced*, and
-overlapping ranges are *inconclusive*.
+overlapping ranges are *inconclusive*. Below :data:`MIN_RUNS` runs a group, a separation is only
+*too few runs*: with two seeds a side ranges separate by chance one time in three.
 """
 
 from __future__ import annotations
@@ -17,11 +18,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-Verdict = Literal["reproduced", "not reproduced", "inconclusive"]
+Verdict = Literal["reproduced", "not reproduced", "inconclusive", "too few runs"]
+#: Runs a group needs before a separation (or an all-runs claim) is a finding.
+MIN_RUNS = 3
 RULE = (
     "a difference counts only when the per-seed ranges do not overlap (every run of one group "
-    "beyond every run of the other); p: exact two-sided permutation test of the difference of "
-    "the means over runs (with 3 runs a group its smallest value is 0.1)"
+    "beyond every run of the other) and each group has at least 3 runs (else: too few runs); "
+    "p: exact two-sided permutation test of the difference of the means over runs (with 3 runs "
+    "a group its smallest value is 0.1)"
 )
 
 
@@ -66,6 +70,10 @@ def permutation_p(a: Sequence[float], b: Sequence[float], draws: int = 20_000) -
     return extreme / total
 
 
+def _count(values: Sequence[float]) -> int:
+    return sum(v is not None and not math.isnan(v) for v in values)
+
+
 def _ranked(values: Sequence[float]) -> np.ndarray:
     """Values with +inf replaced by a number above every finite value (so means compare)."""
     x = np.array([float(v) for v in values if v is not None and not math.isnan(v)])
@@ -96,6 +104,8 @@ def verdict(
     result: Verdict
     if side is None:
         result = "inconclusive"
+    elif min(_count(a), _count(b)) < MIN_RUNS:
+        result = "too few runs"
     elif side == expected:
         result = "reproduced"
     else:
@@ -109,6 +119,8 @@ def all_runs(flags: Sequence[bool | None]) -> Verdict:
     known = [f for f in flags if f is not None]
     if not known or len(known) < len(flags):
         return "inconclusive"
+    if len(known) < MIN_RUNS and (all(known) or not any(known)):
+        return "too few runs"
     if all(known):
         return "reproduced"
     if not any(known):
