@@ -141,7 +141,8 @@ def findings(runs: Sequence[Run]) -> dict[str, Any]:
             "runs": rows,
         }
         entry["F2"] = _f2(rows)
-        entry["F4"] = _f4(rows)
+        if group.runs[0].cfg("morphology.name") != "fixed":  # a fixed body has no evolution speed
+            entry["F4"] = _f4(rows)
         if ref_rows is not None:
             entry["against"] = reference.label
             if group.augmentation in F1_TARGETS:
@@ -297,7 +298,8 @@ def findings_markdown(result: Mapping[str, Any]) -> str:
         "| group | space | first tenth (warm-up) | second tenth | last tenth | last / second | falls |",
         "|---|---|---|---|---|---|---|",
     ]
-    for label, g in groups.items():
+    evolving = {label: g for label, g in groups.items() if "F4" in g}
+    for label, g in evolving.items():
         for space in ("body", "gene"):
             f = g["F4"][space]
             lines.append(
@@ -309,7 +311,7 @@ def findings_markdown(result: Mapping[str, Any]) -> str:
         "| group | settled at (gen) | steepest rise at (gen) | lag (gen) | rise after settling |",
         "|---|---|---|---|---|",
     ]
-    for label, g in groups.items():
+    for label, g in evolving.items():
         runs = g["runs"]
         settled = ", ".join(_num(r["settled_generation"], ".0f") for r in runs)
         rise = ", ".join(_num(r["rise_generation"], ".0f") for r in runs)
