@@ -123,6 +123,68 @@ def body_extent(body: Mapping[str, float], gap: float = 3.0) -> tuple[float, flo
     return min(xs), max(xs), min(ys), max(ys)
 
 
+def _draw_leg(
+    ax: Axes,
+    full: Mapping[str, float],
+    leg: str,
+    cx: float,
+    hip_y: float,
+    face: str,
+    *,
+    show_stock: bool,
+    label_sizes: bool,
+) -> None:
+    """One leg's two segments hanging from ``hip_y`` at x = ``cx`` (the stock leg dashed)."""
+    y = hip_y
+    stock_y = HIP_Y_PX
+    for segment in ("top", "bottom"):
+        w, h = full[f"{leg}_{segment}_w"], full[f"{leg}_{segment}_h"]
+        if show_stock:
+            sw, sh = (
+                WALKER_DEFAULTS[f"{leg}_{segment}_w"],
+                WALKER_DEFAULTS[f"{leg}_{segment}_h"],
+            )
+            ax.add_patch(
+                patches.Rectangle(
+                    (cx - sw / 2, stock_y - sh),
+                    sw,
+                    sh,
+                    fill=False,
+                    edgecolor="#888888",
+                    linestyle="--",
+                    linewidth=0.7,
+                    zorder=3,
+                    gid=f"stock_{leg}_{segment}",
+                )
+            )
+            stock_y -= sh
+        ax.add_patch(
+            patches.Rectangle(
+                (cx - w / 2, y - h),
+                w,
+                h,
+                facecolor=face,
+                edgecolor="black",
+                linewidth=0.6,
+                zorder=2,
+                gid=f"{leg}_{segment}",
+            )
+        )
+        if label_sizes:
+            left = leg == "leg1"
+            half = max(w, WALKER_DEFAULTS[f"{leg}_{segment}_w"] if show_stock else 0) / 2
+            ax.text(
+                cx - half - 1.5 if left else cx + half + 1.5,
+                y - h / 2,
+                f"{w:.1f}×{h:.1f}",
+                ha="right" if left else "left",
+                va="center",
+                fontsize=6,
+            )
+        y -= h
+    ax.text(cx, y - 2, leg[-1], ha="center", va="top", fontsize=6, color="#444444")
+
+
 def draw_body(
     ax: Axes,
     body: Mapping[str, float],
@@ -163,57 +225,9 @@ def draw_body(
         patches.Polygon(hull, closed=True, facecolor="#7f33e5", alpha=0.25, edgecolor="#4c4c7f")
     )
     hip_y = HIP_Y_PX * scale
-    layout = _leg_layout(full, gap)
-    for leg, cx in layout.items():
+    for leg, cx in _leg_layout(full, gap).items():
         face = color if leg == "leg1" else _lighten(color, 0.45)
-        y = hip_y
-        stock_y = HIP_Y_PX
-        for segment in ("top", "bottom"):
-            w, h = full[f"{leg}_{segment}_w"], full[f"{leg}_{segment}_h"]
-            if show_stock:
-                sw, sh = (
-                    WALKER_DEFAULTS[f"{leg}_{segment}_w"],
-                    WALKER_DEFAULTS[f"{leg}_{segment}_h"],
-                )
-                ax.add_patch(
-                    patches.Rectangle(
-                        (cx - sw / 2, stock_y - sh),
-                        sw,
-                        sh,
-                        fill=False,
-                        edgecolor="#888888",
-                        linestyle="--",
-                        linewidth=0.7,
-                        zorder=3,
-                        gid=f"stock_{leg}_{segment}",
-                    )
-                )
-                stock_y -= sh
-            ax.add_patch(
-                patches.Rectangle(
-                    (cx - w / 2, y - h),
-                    w,
-                    h,
-                    facecolor=face,
-                    edgecolor="black",
-                    linewidth=0.6,
-                    zorder=2,
-                    gid=f"{leg}_{segment}",
-                )
-            )
-            if label_sizes:
-                left = leg == "leg1"
-                half = max(w, WALKER_DEFAULTS[f"{leg}_{segment}_w"] if show_stock else 0) / 2
-                ax.text(
-                    cx - half - 1.5 if left else cx + half + 1.5,
-                    y - h / 2,
-                    f"{w:.1f}×{h:.1f}",
-                    ha="right" if left else "left",
-                    va="center",
-                    fontsize=6,
-                )
-            y -= h
-        ax.text(cx, y - 2, leg[-1], ha="center", va="top", fontsize=6, color="#444444")
+        _draw_leg(ax, full, leg, cx, hip_y, face, show_stock=show_stock, label_sizes=label_sizes)
     xmin, xmax, ymin, ymax = body_extent(full, gap)
     ground = min(hip_y - full[f"{leg}_top_h"] - full[f"{leg}_bottom_h"] for leg in LEG_NAMES)
     ax.axhline(ground, color="#aaaaaa", linewidth=0.8, zorder=0)

@@ -508,9 +508,23 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
 
 def summary_markdown(summary: Mapping[str, Any]) -> str:
     """The report's tables as markdown."""
+    names = _display_paths(summary)
+    lines = _header_lines(summary)
+    lines += _returns_lines(summary)
+    lines += [""]
+    lines += _confirmed_lines(summary)
+    lines += _learning_speed_lines(summary)
+    lines += _long_eval_lines(summary)
+    lines += _body_lines(summary)
+    lines += _speed_lines(summary)
+    lines += _runs_lines(summary, names)
+    lines += _status_lines(summary, names)
+    return "\n".join(lines) + "\n"
+
+
+def _header_lines(summary: Mapping[str, Any]) -> list[str]:
     groups = summary["groups"]
     threshold = summary["solved_threshold"]
-    names = _display_paths(summary)
     lines = ["# morph_rl report", ""]
     n_runs = len(summary["runs"])
     lines += [
@@ -525,6 +539,13 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
     if summary["notes"]:
         lines.append("")
 
+    return lines
+
+
+def _returns_lines(summary: Mapping[str, Any]) -> list[str]:
+    groups = summary["groups"]
+    threshold = summary["solved_threshold"]
+    lines: list[str] = []
     lines += ["## Returns", ""]
     rows = []
     for label, g in groups.items():
@@ -564,10 +585,12 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
         rows,
     )
 
-    lines += [""]
-    lines += _confirmed_lines(summary)
-    lines += _learning_speed_lines(summary)
-    lines += _long_eval_lines(summary)
+    return lines
+
+
+def _body_lines(summary: Mapping[str, Any]) -> list[str]:
+    groups = summary["groups"]
+    lines: list[str] = []
     lines += ["## Final bodies (distribution mean, last row)", ""]
     labels = list(groups)
     body_rows = []
@@ -596,11 +619,16 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
         + [format_mean_std(groups[lb]["body"]["factor"], ".3f") for lb in labels]
     )
     lines += _table(["quantity", "stock", *labels], body_rows)
-    lines += ["", "Sizes: mean ± std over seeds, (mean as % of the original size).", ""]
+    lines += ["", "Sizes: mean ± sample std over seeds (mean as % of the original size).", ""]
 
+    return lines
+
+
+def _speed_lines(summary: Mapping[str, Any]) -> list[str]:
+    lines: list[str] = []
     lines += ["## Evolution speed", ""]
     rows = []
-    for label, g in groups.items():
+    for label, g in summary["groups"].items():
         first, last = g["evolution_speed"]["first_tenth"], g["evolution_speed"]["last_tenth"]
         ratio = (
             last["mean"] / first["mean"] if first["n"] and last["n"] and first["mean"] else math.nan
@@ -623,6 +651,12 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
         "",
     ]
 
+    return lines
+
+
+def _runs_lines(summary: Mapping[str, Any], names: Mapping[str, str]) -> list[str]:
+    threshold = summary["solved_threshold"]
+    lines: list[str] = []
     lines += ["## Runs", ""]
     rows = []
     for r in summary["runs"]:
@@ -662,6 +696,11 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
         rows,
     )
 
+    return lines
+
+
+def _status_lines(summary: Mapping[str, Any], names: Mapping[str, str]) -> list[str]:
+    lines: list[str] = []
     lines += ["", "## In progress", ""]
     if summary["in_progress"]:
         for r in summary["in_progress"]:
@@ -680,7 +719,7 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
         ]
     else:
         lines.append("None.")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def write_summary(summary: Mapping[str, Any], out_dir: str | Path) -> tuple[Path, Path]:
