@@ -2,7 +2,7 @@
 key (or option) and its value, no traceback, and no run directory left behind.
 
 The training command is run through its entry point (``morph_rl.train.main``, what ``train.py``
-calls) in this process, which is what keeps some forty inputs to seconds; a few of them run
+calls) in this process, which is what keeps some sixty inputs to seconds; a few of them run
 through ``train.py`` itself, and the other commands' through their own ``main``.
 """
 
@@ -31,8 +31,10 @@ BAD_TRAIN_INPUTS = [
     (["es.population_size=lots"], "es.population_size=lots has the wrong type"),
     (["generations=1.5"], "generations=1.5 has the wrong type"),
     (["policy.body_conditioned=maybe"], "policy.body_conditioned=maybe has the wrong type"),
+    (["policy.obs_norm=maybe"], "policy.obs_norm=maybe has the wrong type"),
     (["augmentation=wide"], "augmentation=wide is not an option of augmentation; expected one of"),
     (["augmentation=symetric"], "augmentation=symetric is not an option of augmentation; did you"),
+    (["preset=fats"], "preset=fats is not an option of preset; did you mean fast?"),
     (["seed=["], "'seed=[' is not an override Hydra can parse"),
     (["+seed=2"], "+seed: seed is already a key of the config"),
     # keys the schema does not have, however they were added, and deleted ones
@@ -49,6 +51,7 @@ BAD_TRAIN_INPUTS = [
     # a non-finite float anywhere
     (["shaping.solved_bonus=nan"], "shaping.solved_bonus=nan; expected a finite number"),
     (["shaping.solved_threshold=nan"], "shaping.solved_threshold=nan"),
+    (["shaping.action_cost=nan"], "shaping.action_cost=nan; expected a finite number"),
     (["time_limit_minutes=inf"], "time_limit_minutes=inf"),
     (["es.policy.learning_rate=nan"], "es.policy.learning_rate=nan"),
     (["+morphology.bounds.leg1_top_w=[1,nan]"], "morphology.bounds.leg1_top_w=[1.0, nan]"),
@@ -64,6 +67,8 @@ BAD_TRAIN_INPUTS = [
     (["media.video_max_steps=0"], "media.video_max_steps=0 must be >= 1"),
     (["policy.hidden=[0]"], "policy.hidden=[0]; expected layer sizes >= 1"),
     (["env.max_episode_steps=0"], "env.max_episode_steps=0 must be >= 1"),
+    (["shaping.max_episode_steps=0"], "shaping.max_episode_steps=0 must be >= 1"),
+    (["shaping.action_cost=-1"], "shaping.action_cost=-1.0 must be a finite number >= 0"),
     (["evaluator.ray_connect_timeout_s=0"], "evaluator.ray_connect_timeout_s=0.0 must be > 0"),
     (["+morphology.bounds.leg1_top_w=[12,4]"], "leg1_top_w=[12.0, 4.0]: body parameter"),
     (["+morphology.bounds.leg1_top_w=[9,9]"], "leg1_top_w': low=9.0 must be < high=9.0"),
@@ -206,7 +211,7 @@ def test_an_unreachable_ray_address_fails_in_time_naming_it(tmp_path):
         "evaluator.ray_connect_timeout_s=5",
         f"hydra.run.dir={run_dir}",
         check=False,
-        timeout=60,
+        timeout=300,  # a hang guard (as run_train's): the timing is test_ray_evaluator's
     )
     line = check_refused(proc.returncode, proc.stdout, proc.stderr, "evaluator.ray_address=")
     assert "'127.0.0.1:1'" in line and "within 5 s" in line
@@ -269,6 +274,6 @@ def test_evaluate_py_itself_refuses_in_one_line(tmp_path):
         env=dict(os.environ, SDL_VIDEODRIVER="dummy"),
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=300,  # the imports alone take minutes on a loaded 2-core machine
     )
     check_refused(proc.returncode, proc.stdout, proc.stderr, "no config.yaml in")
