@@ -85,11 +85,20 @@ class Reached:
         return out
 
 
+#: What a run's config means by a key it predates (the key's behaviour before it existed).
+ABSENT_MEANS = {
+    "preset_name": "default",
+    "policy.obs_norm": False,
+    "shaping.action_cost": 0.0,
+}
+
+
 def recipe(run: Run, keys: Sequence[str] = RECIPE_KEYS) -> dict[str, Any]:
-    """The run's values of ``keys`` (``preset_name`` defaults to ``default``)."""
+    """The run's values of ``keys``; a key its config predates takes :data:`ABSENT_MEANS`."""
     values = {key: run.cfg(key) for key in keys}
-    if values.get("preset_name") is None:
-        values["preset_name"] = "default"
+    for key, meaning in ABSENT_MEANS.items():
+        if key in values and values[key] is None:
+            values[key] = meaning
     return values
 
 
@@ -188,19 +197,22 @@ def learning_speed_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """The table as markdown, with how to read it."""
     header = ["configuration", "seeds"]
     header += [f"env steps to eval > {level:g}" for level in MILESTONES]
-    header += ["env steps to a confirmed solve", "final test score (raw)"]
+    header += ["env steps to a confirmed solve", "env steps trained", "final test score (raw)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for row in rows:
         cells = [row["configuration"], ", ".join(str(s) for s in row["seeds"])]
         cells += [_format_reached(row["reached"][f"eval>{level:g}"]) for level in MILESTONES]
-        cells += [_format_reached(row["reached"]["solved"]), _format_test(row)]
+        trained = ", ".join(format_steps(steps) for steps in row["env_steps_done"])
+        cells += [_format_reached(row["reached"]["solved"]), trained, _format_test(row)]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
         "Env steps: training env steps when the distribution-mean genome first scored a raw "
         "return above the level on the eval seeds, and when the solved check that stopped the "
         "run passed; median (min-max; k of n runs that got there), then the training minutes "
-        "at that point (the run's own `time/wall`, on the back-end it ran on). Final test "
+        "at that point (the run's own `time/wall`, on the back-end it ran on). Env steps "
+        "trained: each run's last logged generation, in seed order (the budget a 'not "
+        "reached' stands for). Final test "
         "score: raw return over test episodes (seeds no training, selection or stopping "
         "decision saw) of the genome named, mean ± sample std over seeds (ddof = 1), then each "
         "seed's value.",
