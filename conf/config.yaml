@@ -5,8 +5,9 @@ defaults:
   - train_schema          # the structured schema (morph_rl.config.TrainConfig): types and keys checked
   - _self_                # this file's values (below), overridden by the groups and the experiment
   - augmentation: free    # reward factor of the body: free | symmetric | small | tall
-  - env: bipedal          # terrain: bipedal | hardcore
-  - morphology: legs      # what evolves of the body: legs | legs_hull_density | fixed
+  - env: bipedal          # terrain: bipedal | hardcore (walker), flat (MuJoCo robots)
+  - morphology: legs      # what evolves of the body: legs | legs_hull_density | fixed; limbs
+  - robot: bipedal_walker # bipedal_walker | hopper | walker2d (a MuJoCo robot picks env and morphology)
   - policy: mlp           # the seed's 24 -> 40 -> 40 -> 4 tanh MLP
   - es: pepg              # evolution strategy: pepg | openes | cmaes
   - evaluator: local      # where rollouts run: serial | local (all cores) | ray

@@ -19,10 +19,15 @@ GROUPS = {
 }
 
 
+#: Choices that belong to another robot than the default walker, composed with it.
+OTHER_ROBOT = {("env", "flat"): "hopper", ("morphology", "limbs"): "hopper"}
+
+
 def test_every_group_has_its_choices():
     assert set(GROUPS["augmentation"]) >= {"free", "symmetric", "small", "tall"}
-    assert set(GROUPS["env"]) == {"bipedal", "hardcore"}
-    assert set(GROUPS["morphology"]) == {"legs", "legs_hull_density", "fixed"}
+    assert set(GROUPS["env"]) == {"bipedal", "hardcore", "flat"}
+    assert set(GROUPS["morphology"]) == {"legs", "legs_hull_density", "fixed", "limbs"}
+    assert set(GROUPS["robot"]) == {"bipedal_walker", "hopper", "walker2d"}
     assert set(GROUPS["es"]) == {"pepg", "openes", "cmaes"}
     assert set(GROUPS["evaluator"]) == {"serial", "local", "ray"}
     assert set(GROUPS["logger"]) == {"wandb", "csv", "none"}
@@ -33,7 +38,8 @@ def test_every_group_has_its_choices():
     ("group", "choice"), [(g, c) for g, choices in GROUPS.items() for c in choices]
 )
 def test_every_config_composes_and_instantiates(group, choice):
-    cfg = compose_config(f"{group}={choice}")
+    robot = OTHER_ROBOT.get((group, choice))
+    cfg = compose_config(f"{group}={choice}", *([f"robot={robot}"] if robot else []))
     parts = build_run(cfg)
     assert parts.layout.num_params == parts.layout.policy_size + parts.layout.body_size
     if group == "augmentation":

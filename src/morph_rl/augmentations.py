@@ -1,10 +1,16 @@
 """Reward augmentations: a utility factor of the body that scales each step's reward.
 
 An augmentation is a function ``f(body, **params) -> factor`` of the *full* body in physical
-units (a mapping from every walker quantity to its value, see
-:meth:`morph_rl.morphology.MorphologySpec.full_body`), computed once per episode. To add one,
-write the function with :func:`register_augmentation` and a config file
-``conf/augmentation/<name>.yaml`` with ``name: <name>`` and its ``params`` (see README).
+units (a mapping from every body quantity of the robot to its value, see
+:meth:`morph_rl.morphology.MorphologySpec.full_body`; a :class:`RobotBody`, whose ``robot``
+names the robot), computed once per episode. To add one, write the function with
+:func:`register_augmentation` and a config file ``conf/augmentation/<name>.yaml`` with
+``name: <name>`` and its ``params`` (see README).
+
+The built-in ``symmetric``, ``small`` and ``tall`` are defined from the robot's own body
+statistics (:attr:`morph_rl.robots.Robot.augmentation_stats`): the walker's asymmetry, leg area
+and shorter leg; a MuJoCo robot's asymmetry of its two legs, limb volume and leg height. One that
+makes no sense for a robot (``symmetric`` for the one-legged Hopper) is refused.
 
 Two choices the papers leave open are parameters of :class:`Augmentation`:
 
@@ -26,14 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from morph_rl.morphology import (
-    STOCK_LEG_AREA,
-    STOCK_SHORTER_LEG_HEIGHT,
-    WALKER_DEFAULTS,
-    asymmetry,
-    leg_area,
-    shorter_leg_height,
-)
+from morph_rl.robots import DEFAULT_ROBOT, AUGMENTATION_ROLES, get_robot
 
 FallPenalty = Literal["unscaled", "scaled"]
 AugmentationFn = Callable[..., "float | np.ndarray"]
@@ -57,6 +56,33 @@ def available_augmentations() -> list[str]:
     return sorted(_REGISTRY)
 
 
+class RobotBody(dict):
+    """A full body (``{quantity: value}``) that knows its robot: what augmentation functions get.
+
+    Args:
+        values: every body quantity of the robot.
+        robot: the robot's registry name.
+    """
+
+    def __init__(self, values: Mapping[str, Any], robot: str = DEFAULT_ROBOT) -> None:
+        super().__init__(values)
+        self.robot = robot
+
+    def stat(self, augmentation: str) -> tuple[Any, float]:
+        """The body statistic the built-in ``augmentation`` reads on this robot, and its stock
+        value."""
+        robot = get_robot(self.robot)
+        key = robot.stat_for(augmentation)
+        return robot.stats(self)[key], robot.stock_stats[key]
+
+
+def _stat(body: Mapping[str, Any], augmentation: str) -> tuple[Any, float]:
+    """:meth:`RobotBody.stat` of ``body`` (a plain mapping is a walker body)."""
+    if not isinstance(body, RobotBody):
+        body = RobotBody(body)
+    return body.stat(augmentation)
+
+
 @register_augmentation("free")
 def free(body: Mapping[str, float]) -> float:
     """No preference: factor 1."""
@@ -67,22 +93,31 @@ def free(body: Mapping[str, float]) -> float:
 def symmetric(body: Mapping[str, float], rho: float = 1.0) -> float | np.ndarray:
     """Seed paper, Algorithm 1: ``1 + ln(1 / (1 + rho * ||(v_l - v_r) / v_l||_2))``.
 
-    ``v_l`` and ``v_r`` are leg1's and leg2's ``[top_w, top_h, bottom_w, bottom_h]``; ``rho`` is
-    the sensitivity (larger punishes asymmetry harder).
+    ``v_l`` and ``v_r`` are the left and the right leg's sizes (the walker's leg1 and leg2
+    ``[top_w, top_h, bottom_w, bottom_h]``); ``rho`` is the sensitivity (larger punishes
+    asymmetry harder).
     """
-    return 1.0 + np.log(1.0 / (1.0 + rho * asymmetry(body)))
+    value, _ = _stat(body, "symmetric")
+    return 1.0 + np.log(1.0 / (1.0 + rho * value))
 
 
 @register_augmentation("small")
 def small(body: Mapping[str, float]) -> float | np.ndarray:
-    """Ha 2019: ``1 + ln(A0 / A)`` with ``A`` the total leg area, ``A0`` = 979.2 px^2 (stock)."""
-    return 1.0 + np.log(STOCK_LEG_AREA / leg_area(body))
+    """Ha 2019: ``1 + ln(A0 / A)`` with ``A`` the robot's size (the walker's total leg area,
+    ``A0`` = 979.2 px^2; a MuJoCo robot's limb volume) and ``A0`` the stock one."""
+    value, stock = _stat(body, "small")
+    return 1.0 + np.log(stock / value)
 
 
 @register_augmentation("tall")
 def tall(body: Mapping[str, float]) -> float | np.ndarray:
-    """Ha's code: ``1 + ln(H / H0)`` with ``H`` the shorter leg's height, ``H0`` = 68 px."""
-    return 1.0 + np.log(shorter_leg_height(body) / STOCK_SHORTER_LEG_HEIGHT)
+    """Ha's code: ``1 + ln(H / H0)`` with ``H`` the (shorter) leg's height (the walker's,
+    ``H0`` = 68 px; a MuJoCo robot's hip-to-sole height) and ``H0`` the stock one."""
+    value, stock = _stat(body, "tall")
+    return 1.0 + np.log(value / stock)
+
+
+_BUILT_IN = {"free": free, "symmetric": symmetric, "small": small, "tall": tall}
 
 
 @dataclass(frozen=True)
@@ -96,6 +131,8 @@ class Augmentation:
         fall_penalty: ``"unscaled"`` (the reference) or ``"scaled"``.
         module: the module that registers ``name`` (a user's own augmentation); imported
             here and again wherever the augmentation is unpickled (evaluation workers).
+        robot: the robot whose bodies it scores (:mod:`morph_rl.robots`); a built-in
+            augmentation that makes no sense for it is refused.
     """
 
     name: str = "free"
@@ -103,6 +140,7 @@ class Augmentation:
     min_factor: float | None = 0.0
     fall_penalty: FallPenalty = "unscaled"
     module: str | None = None
+    robot: str = DEFAULT_ROBOT
 
     def __post_init__(self) -> None:
         if self.module:
@@ -118,18 +156,23 @@ class Augmentation:
             raise ValueError(f"fall_penalty={self.fall_penalty!r}; expected 'unscaled' or 'scaled'")
         if self.min_factor is not None and not math.isfinite(self.min_factor):
             raise ValueError(f"min_factor={self.min_factor} must be finite or None")
+        robot = get_robot(self.robot)
+        if self.name in AUGMENTATION_ROLES and _REGISTRY[self.name] is _BUILT_IN[self.name]:
+            robot.stat_for(self.name)  # refuses one that makes no sense for the robot
         try:
-            self.factor(WALKER_DEFAULTS)
+            self.factor(robot.full_body())
         except TypeError as err:
             raise ValueError(
                 f"augmentation {self.name!r}: bad params {dict(self.params)}: {err}"
             ) from err
 
     def factor(self, body: Mapping[str, float]) -> float:
-        """The utility factor of one full body (physical units)."""
+        """The utility factor of one full body (physical units) of :attr:`robot`."""
         if self.name not in _REGISTRY and self.module:
             # a worker process that unpickled this augmentation has not imported its module yet
             importlib.import_module(self.module)
+        if not isinstance(body, RobotBody):
+            body = RobotBody(body, self.robot)
         value = float(_REGISTRY[self.name](body, **dict(self.params)))
         if self.min_factor is not None:
             value = max(value, self.min_factor)

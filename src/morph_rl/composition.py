@@ -33,7 +33,8 @@ from morph_rl.evaluation.rollout import RolloutSpec
 from morph_rl.genome import GenomeLayout
 from morph_rl.morphology import BodyParameter, MorphologySpec, get_spec
 from morph_rl.policy import MLPSpec
-from morph_rl.task import OBS_DIM, FitnessRule, episode_limit
+from morph_rl.robots import Robot, get_robot
+from morph_rl.task import FitnessRule
 
 Config = TrainConfig | DictConfig
 
@@ -66,8 +67,13 @@ def build_run(cfg: Config) -> RunParts:
     Raises:
         ValueError: a value is wrong; the message starts with its key and its value.
     """
+    robot = run_robot(cfg)
     _check_schedule(cfg)
     _check_execution(cfg)
+    _require(
+        not (cfg.stop_when_solved and robot.solved_return is None),
+        f"stop_when_solved=True: robot {robot.name!r} has no solved score",
+    )
     with _named("augmentation"):
         augmentation = Augmentation(
             cfg.augmentation.name,
@@ -75,6 +81,7 @@ def build_run(cfg: Config) -> RunParts:
             cfg.augmentation.min_factor,
             cfg.augmentation.fall_penalty,
             cfg.augmentation.module,
+            robot.name,
         )
     layout = build_layout(cfg)
     groups = tuple(_param_group(cfg, name, part) for name, part in layout.slices.items())
@@ -94,17 +101,26 @@ def build_run(cfg: Config) -> RunParts:
         max_episode_steps=cfg.env.max_episode_steps,
         body_conditioned=cfg.policy.body_conditioned,
         fitness_rule=fitness_rule,
+        robot_module=cfg.robot.module,
     )
     return RunParts(layout, augmentation, rollout, groups, strategy)
 
 
+def run_robot(cfg: Config) -> Robot:
+    """The robot of a config (``robot.name``, its ``robot.module`` imported first)."""
+    with _named("robot"):
+        return get_robot(cfg.robot.name, cfg.robot.module)
+
+
 def build_layout(cfg: Config) -> GenomeLayout:
     """The genome layout of a config: its policy, its body and what of them evolves."""
-    spec = morphology_spec(cfg.morphology)
+    robot = run_robot(cfg)
+    spec = morphology_spec(cfg.morphology, robot.name)
     evolve = "policy" if spec.dim == 0 else cfg.morphology.evolve
     with _named("policy"):
         policy = MLPSpec(
-            obs_dim=OBS_DIM + (spec.dim if cfg.policy.body_conditioned else 0),
+            obs_dim=robot.obs_dim + (spec.dim if cfg.policy.body_conditioned else 0),
+            action_dim=robot.action_dim,
             hidden=tuple(int(h) for h in cfg.policy.hidden),
             activation=cfg.policy.activation,
             output_activation=cfg.policy.output_activation,
@@ -132,10 +148,11 @@ def build_layout(cfg: Config) -> GenomeLayout:
         return GenomeLayout(policy, spec, evolve, fixed_body, fixed_policy)
 
 
-def morphology_spec(cfg: Any) -> MorphologySpec:
-    """The morphology spec of a ``morphology`` config section, with its bound overrides."""
+def morphology_spec(cfg: Any, robot: str = "bipedal_walker") -> MorphologySpec:
+    """The morphology spec of a ``morphology`` config section of ``robot``, with its bound
+    overrides."""
     with _named("morphology"):
-        spec = get_spec(cfg.name, cfg.mapping)
+        spec = get_spec(cfg.name, cfg.mapping, robot=robot)
     bounds = dict(cfg.bounds or {})
     unknown = sorted(set(bounds) - set(spec.names))
     _require(
@@ -154,7 +171,7 @@ def morphology_spec(cfg: Any) -> MorphologySpec:
             except ValueError as err:
                 raise ValueError(f"{key}={pair}: {err}") from err
         params.append(p)
-    return MorphologySpec(spec.name, tuple(params), spec.mapping)
+    return MorphologySpec(spec.name, tuple(params), spec.mapping, spec.robot)
 
 
 def load_genome(run_dir: str | Path, which: GenomeChoice = "best_eval"):
@@ -186,7 +203,7 @@ def _check_schedule(cfg: Config) -> None:
 def _check_execution(cfg: Config) -> None:
     """Where and how the episodes run."""
     with _named("env"):
-        episode_limit(cfg.env.terrain, cfg.env.max_episode_steps)
+        run_robot(cfg).episode_limit(cfg.env.terrain, cfg.env.max_episode_steps)
     with _named("evaluator"):
         ev = cfg.evaluator
         check_evaluator_options(ev.backend, ev.num_workers, ev.ray_address)

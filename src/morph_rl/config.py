@@ -30,6 +30,12 @@ _FITNESS = FitnessRule()
 
 
 @dataclass
+class RobotConfig:
+    name: str = "bipedal_walker"  # a registered robot: bipedal_walker | hopper | walker2d | yours
+    module: str | None = None  # module to import first, where a user registered their own
+
+
+@dataclass
 class AugmentationConfig:
     name: str = "free"  # a registered augmentation: free | symmetric | small | tall | yours
     params: dict[str, Any] = field(default_factory=dict)  # keyword arguments of its function
@@ -40,13 +46,13 @@ class AugmentationConfig:
 
 @dataclass
 class EnvConfig:
-    terrain: str = "bipedal"  # bipedal | hardcore
+    terrain: str = "bipedal"  # the robot's: bipedal | hardcore (walker), flat (MuJoCo robots)
     max_episode_steps: int | None = None  # None: the stock 1600 / 2000
 
 
 @dataclass
 class MorphologyConfig:
-    name: str = "legs"  # legs | legs_hull_density | fixed
+    name: str = "legs"  # the robot's: legs | legs_hull_density | fixed (walker), limbs | fixed
     mapping: str = "tanh"  # tanh (bounded, the reference) | lognormal (clipped exp)
     evolve: str = "joint"  # joint (weights + body) | policy (fixed body) | body (fixed weights)
     bounds: dict[str, list[float]] = field(default_factory=dict)  # name -> [low, high] in px
@@ -164,7 +170,8 @@ class TrainConfig:
         None  # stop once the run's wall time (over resumes) passes it
     )
     max_env_steps: int | None = None  # stop after the generation that reaches this many env steps
-    stop_when_solved: bool = False  # stop once an evaluated genome's raw return >= 300 (see eval)
+    stop_when_solved: bool = False  # stop once an eval raw return >= the robot's solved score (walker: 300)
+    robot: RobotConfig = field(default_factory=RobotConfig)
     augmentation: AugmentationConfig = field(default_factory=AugmentationConfig)
     env: EnvConfig = field(default_factory=EnvConfig)
     morphology: MorphologyConfig = field(default_factory=MorphologyConfig)

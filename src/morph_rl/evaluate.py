@@ -3,7 +3,8 @@
 Evaluates the run's final or best genome over the **test** episode seeds (:mod:`morph_rl.seeds`:
 episodes no training, selection or stopping decision has seen) with the plain reward (no
 training fitness rule), prints mean +/- sample std of the augmented and the raw return, which genome
-was scored, and whether the task is solved (raw mean >= 300), and writes a picture of the body
+was scored, and whether the task is solved (raw mean >= the robot's solved score, the walker's
+300; ``null`` for a robot without one), and writes a picture of the body
 and an episode video into ``<run dir>/evaluation/`` (or ``--out``), with the numbers and every
 episode's return in ``evaluation.json``.
 """
@@ -23,7 +24,6 @@ from morph_rl.evaluation.backends import make_evaluator
 from morph_rl.evaluation.base import evaluate_one_genome
 from morph_rl.run_files import EVALUATION, EVALUATION_DIR, write_json
 from morph_rl.seeds import SeedSet, seed_set
-from morph_rl.task import SOLVED_RETURN
 from morph_rl.training.media import record_episode, save_body_picture
 
 
@@ -45,6 +45,7 @@ def evaluate_run(
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
     rollout = build_run(cfg).rollout
+    solved_return = rollout.robot.solved_return
     genome, layout = load_genome(run_dir, which)
     provenance = describe_genome(run_dir, which)
     episode_seeds = seed_set(seeds, episodes, seed)
@@ -68,17 +69,22 @@ def evaluate_run(
         "return_std": _sample_std(augmented),
         "fall_fraction": float(results.fell.mean()),
         "raw_returns": [round(float(x), 4) for x in raw],
-        "solved": bool(raw.mean() >= SOLVED_RETURN),
+        "solved": None if solved_return is None else bool(raw.mean() >= solved_return),
+        "solved_return": solved_return,
         "body": body,
         "body_picture": str(
             save_body_picture(
-                body, out / f"body_{which}.png", title=f"{cfg.augmentation.name} ({which})"
+                body,
+                out / f"body_{which}.png",
+                title=f"{cfg.augmentation.name} ({which})",
+                robot=spec.robot,
             )
         ),
     }
     if video:
         path, _ = record_episode(rollout, genome, int(episode_seeds[0]), out / f"episode_{which}")
-        summary["video"] = str(path)
+        if path is not None:
+            summary["video"] = str(path)
     write_json(out / Path(EVALUATION).name, summary)
     return summary
 
@@ -135,7 +141,10 @@ def main(argv: list[str] | None = None) -> int:
     astd = "n/a" if s["return_std"] is None else f"{s['return_std']:.1f}"
     print(f"  raw return       {s['raw_return_mean']:8.1f} +/- {std} (sample std)")
     print(f"  augmented return {s['return_mean']:8.1f} +/- {astd}")
-    print(f"  solved (raw mean >= {SOLVED_RETURN:.0f}): {'yes' if s['solved'] else 'no'}")
+    if s["solved"] is None:
+        print("  solved: the robot has no solved score")
+    else:
+        print(f"  solved (raw mean >= {s['solved_return']:.0f}): {'yes' if s['solved'] else 'no'}")
     print(
         f"  body picture: {s['body_picture']}"
         + (f"\n  video: {s['video']}" if "video" in s else "")

@@ -1,12 +1,18 @@
 """The body as data: morphology specs and gene-to-size mappings.
 
 A :class:`MorphologySpec` is an ordered list of named :class:`BodyParameter` s, each with its
-original value and its bounds in physical units. The walker, the TorchRL transforms, the
-augmentations, the plots and the logs all read the body through a spec; nothing else in the
-project knows which sizes evolve.
+original value and its bounds in physical units, for one robot. The envs, the TorchRL
+transforms, the augmentations, the plots and the logs all read the body through a spec; nothing
+else in the project knows which sizes evolve.
 
-Physical units: leg sizes are Box2D *pixels* (divide by ``SCALE = 30`` for metres), the hull size
-is a uniform scale of the stock hull polygon, and the leg density is in Box2D's mass per area.
+Every robot declares its *body quantities* (every size its env can build from, with the stock
+value) and its specs through :mod:`morph_rl.robots`, which registers them here
+(:func:`register_body_quantities`, :func:`register_spec`). The BipedalWalker's are defined in
+this module, as they always were.
+
+The walker's physical units: leg sizes are Box2D *pixels* (divide by ``SCALE = 30`` for metres),
+the hull size is a uniform scale of the stock hull polygon, and the leg density is in Box2D's
+mass per area.
 """
 
 from __future__ import annotations
@@ -46,13 +52,49 @@ UNITS: dict[str, str] = {name: "px" for name in LEG_SIZE_NAMES} | {
     "leg_density": "kg/m^2",
 }
 
+#: The robot of a spec that names none (every spec before there were other robots).
+DEFAULT_ROBOT = "bipedal_walker"
+# robot -> every body quantity its env builds from, with the stock value (and its unit)
+_QUANTITIES: dict[str, dict[str, float]] = {DEFAULT_ROBOT: WALKER_DEFAULTS}
+_UNITS: dict[str, dict[str, str]] = {DEFAULT_ROBOT: UNITS}
+
+
+def register_body_quantities(
+    robot: str, defaults: Mapping[str, float], units: Mapping[str, str] | None = None
+) -> None:
+    """Declare a robot's body quantities (name -> stock value) and their units; called by
+    :func:`morph_rl.robots.register_robot`."""
+    previous = _QUANTITIES.get(robot)
+    if previous is not None and previous != dict(defaults):
+        raise ValueError(f"robot {robot!r} already has other body quantities: {sorted(previous)}")
+    _QUANTITIES[robot] = dict(defaults)
+    _UNITS[robot] = dict(units or {})
+
+
+def body_quantities(robot: str = DEFAULT_ROBOT) -> dict[str, float]:
+    """Every body quantity of ``robot`` with its stock value (a copy)."""
+    if robot not in _QUANTITIES:
+        raise ValueError(f"unknown robot {robot!r}; expected one of {sorted(_QUANTITIES)}")
+    return dict(_QUANTITIES[robot])
+
+
+def body_units(robot: str = DEFAULT_ROBOT) -> dict[str, str]:
+    """The unit of each body quantity of ``robot`` (``""`` where it has none)."""
+    body_quantities(robot)
+    return dict(_UNITS[robot])
+
+
+def _known_quantities() -> set[str]:
+    return set().union(*_QUANTITIES.values())
+
 
 @dataclass(frozen=True)
 class BodyParameter:
     """One evolvable body quantity.
 
     Args:
-        name: a key of :data:`WALKER_DEFAULTS` (the walker knows how to build it).
+        name: a body quantity of some robot (:data:`WALKER_DEFAULTS` for the walker, see
+            :func:`body_quantities`): its env knows how to build it.
         original: the value at gene 0 (the stock body for the default specs).
         low: the smallest value allowed.
         high: the largest value allowed.
@@ -64,9 +106,10 @@ class BodyParameter:
     high: float
 
     def __post_init__(self) -> None:
-        if self.name not in WALKER_DEFAULTS:
+        if self.name not in _known_quantities():
             raise ValueError(
-                f"unknown body parameter {self.name!r}; expected one of {sorted(WALKER_DEFAULTS)}"
+                f"unknown body parameter {self.name!r}; expected one of "
+                f"{sorted(_known_quantities())}"
             )
         values = (self.original, self.low, self.high)
         if not all(math.isfinite(v) for v in values):
@@ -84,11 +127,18 @@ class BodyParameter:
             raise ValueError(f"body parameter {self.name!r}: low={self.low} must be > 0")
 
     @classmethod
-    def relative(cls, name: str, fraction: float = 0.75, original: float | None = None):
-        """A parameter allowed to move ``fraction`` of its original value either way."""
+    def relative(
+        cls,
+        name: str,
+        fraction: float = 0.75,
+        original: float | None = None,
+        robot: str = DEFAULT_ROBOT,
+    ):
+        """A parameter allowed to move ``fraction`` of its original value either way (the
+        original: ``robot``'s stock value unless given)."""
         if not 0 < fraction < 1:
             raise ValueError(f"fraction={fraction} for {name!r} must be in (0, 1)")
-        value = WALKER_DEFAULTS[name] if original is None else original
+        value = body_quantities(robot)[name] if original is None else original
         return cls(name, value, value * (1 - fraction), value * (1 + fraction))
 
 
@@ -102,16 +152,25 @@ class MorphologySpec:
         mapping: ``"tanh"`` (the reference: ``original * (1 + 0.75 tanh(gene))`` for ±75 %
             bounds, in general a tanh squashed into ``[low, high]`` with gene 0 at the original)
             or ``"lognormal"`` (``original * exp(gene)`` clipped to the bounds).
+        robot: the robot whose body quantities the parameters are (:mod:`morph_rl.robots`).
     """
 
     name: str
     parameters: tuple[BodyParameter, ...] = field(default_factory=tuple)
     mapping: GeneMapping = "tanh"
+    robot: str = DEFAULT_ROBOT
 
     def __post_init__(self) -> None:
         names = [p.name for p in self.parameters]
         if len(set(names)) != len(names):
             raise ValueError(f"morphology {self.name!r} repeats a parameter: {names}")
+        quantities = body_quantities(self.robot)
+        foreign = [n for n in names if n not in quantities]
+        if foreign:
+            raise ValueError(
+                f"unknown body parameter(s) {foreign} for robot {self.robot!r} (morphology "
+                f"{self.name!r}); expected some of {list(quantities)}"
+            )
         if self.mapping not in ("tanh", "lognormal"):
             raise ValueError(f"mapping={self.mapping!r}; expected 'tanh' or 'lognormal'")
 
@@ -138,7 +197,7 @@ class MorphologySpec:
         return np.array([p.high for p in self.parameters], dtype=np.float64)
 
     def with_mapping(self, mapping: GeneMapping) -> MorphologySpec:
-        return MorphologySpec(self.name, self.parameters, mapping)
+        return MorphologySpec(self.name, self.parameters, mapping, self.robot)
 
     # -- genes <-> sizes --------------------------------------------------------------------------
     def genes_to_body(self, genes: np.ndarray | Sequence[float]) -> np.ndarray:
@@ -209,8 +268,9 @@ class MorphologySpec:
         return {name: float(v) for name, v in zip(self.names, body, strict=True)}
 
     def full_body(self, body: np.ndarray | Sequence[float] | None = None) -> dict[str, float]:
-        """Every walker quantity: the spec's values where given, the stock ones elsewhere."""
-        values = dict(WALKER_DEFAULTS)
+        """Every body quantity of the robot: the spec's values where given, the stock ones
+        elsewhere."""
+        values = body_quantities(self.robot)
         if body is not None:
             values.update(self.as_dict(self.validate(body)))
         return values
@@ -238,18 +298,33 @@ LEGS_HULL_DENSITY = MorphologySpec(
 #: No evolvable body: the stock walker, for policy-only baselines.
 FIXED = MorphologySpec("fixed", ())
 
-_SPECS = {spec.name: spec for spec in (LEGS, LEGS_HULL_DENSITY, FIXED)}
+# robot -> name -> spec
+_SPECS: dict[str, dict[str, MorphologySpec]] = {
+    DEFAULT_ROBOT: {spec.name: spec for spec in (LEGS, LEGS_HULL_DENSITY, FIXED)}
+}
 
 
-def get_spec(name: str, mapping: GeneMapping = "tanh") -> MorphologySpec:
-    """A built-in morphology spec by name, with the chosen gene mapping."""
-    if name not in _SPECS:
-        raise ValueError(f"unknown morphology {name!r}; expected one of {sorted(_SPECS)}")
-    return _SPECS[name].with_mapping(mapping)
+def register_spec(spec: MorphologySpec) -> MorphologySpec:
+    """Make ``spec`` available as ``get_spec(spec.name, robot=spec.robot)``."""
+    body_quantities(spec.robot)
+    specs = _SPECS.setdefault(spec.robot, {})
+    if spec.name in specs and specs[spec.name] != spec:
+        raise ValueError(f"robot {spec.robot!r} already has a morphology {spec.name!r}")
+    specs[spec.name] = spec
+    return spec
 
 
-def available_specs() -> list[str]:
-    return sorted(_SPECS)
+def get_spec(name: str, mapping: GeneMapping = "tanh", robot: str = DEFAULT_ROBOT) -> MorphologySpec:
+    """A registered morphology spec of ``robot`` by name, with the chosen gene mapping."""
+    specs = _SPECS.get(robot, {})
+    if name not in specs:
+        where = "" if robot == DEFAULT_ROBOT else f" for robot {robot!r}"
+        raise ValueError(f"unknown morphology {name!r}{where}; expected one of {sorted(specs)}")
+    return specs[name].with_mapping(mapping)
+
+
+def available_specs(robot: str = DEFAULT_ROBOT) -> list[str]:
+    return sorted(_SPECS.get(robot, {}))
 
 
 # -- derived body quantities (physical units), shared by augmentations, logs and plots ------------

@@ -3,7 +3,7 @@
 Usage::
 
     python -m morph_rl.report outputs/multirun/2025-01-01/12-00-00 [more run or sweep dirs]
-        [--out REPORT_DIR] [--solved 300]
+        [--out REPORT_DIR] [--solved SCORE]
 
 Writes ``fig4_bodies.png``, ``fig5_training_curves.png``, ``fig6_evolution_speed.png``,
 ``summary.md`` and ``summary.json``, and the learning-speed table (``learning_speed.md`` and
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -35,7 +36,6 @@ from morph_rl.analysis import (
 )
 from morph_rl.analysis.findings import write_findings
 from morph_rl.analysis.learning_speed import write_learning_speed
-from morph_rl.task import SOLVED_RETURN
 
 log = logging.getLogger(__name__)
 
@@ -69,9 +69,12 @@ def write_report(
     paths: Sequence[str | Path],
     out_dir: str | Path | None = None,
     *,
-    solved: float = SOLVED_RETURN,
+    solved: float | None = None,
 ) -> Report:
     """Load every run under ``paths`` and write the figures and the summary into ``out_dir``.
+
+    ``solved``: the raw return that counts as solved; ``None``: the robot's solved score (the
+    first run's robot; the walker's 300), none for a robot without one.
 
     Raises:
         FileNotFoundError: a path does not exist.
@@ -88,6 +91,9 @@ def write_report(
         raise NoRunsError(
             f"no run directories (with metrics.jsonl or config.yaml) found under {where}"
         )
+    if solved is None:
+        score = runs[0].robot.solved_return
+        solved = math.inf if score is None else score
     out = Path(out_dir) if out_dir is not None else Path(paths[0]) / "report"
     out.mkdir(parents=True, exist_ok=True)
     files = {
@@ -119,8 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--solved",
         type=float,
-        default=SOLVED_RETURN,
-        help="raw evaluation return that counts as solved (default: %(default)s)",
+        default=None,
+        help="raw evaluation return that counts as solved (default: the robot's, the walker's 300)",
     )
     parser.add_argument("-q", "--quiet", action="store_true", help="print only where it wrote")
     return parser

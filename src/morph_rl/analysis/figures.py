@@ -1,4 +1,4 @@
-"""The seed paper's figures from loaded runs, and :func:`draw_body` for one walker body.
+"""The seed paper's figures from loaded runs, and :func:`draw_body` for one body of a robot.
 
 Figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot, no global backend),
 so they render headless through Agg when saved and display inline in a notebook.
@@ -24,14 +24,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from morph_rl.analysis.runs import Run, RunGroup, group_runs, nanmean, nanstd
-from morph_rl.morphology import (
-    LEG_NAMES,
-    STOCK_LEG_AREA,
-    WALKER_DEFAULTS,
-    asymmetry,
-    leg_area,
-    shorter_leg_height,
-)
+from morph_rl.robots import Robot, get_robot
+from morph_rl.robots.bipedal_walker import HIP_Y_PX, HULL_POLY_PX, body_extent  # noqa: F401
 from morph_rl.task import SOLVED_RETURN
 
 #: Fixed colours of the seed paper's augmentations (matplotlib's tab10).
@@ -46,10 +40,6 @@ _OTHER_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#393b79
 _LINESTYLES = ("-", "--", "-.", ":")
 #: The evolution-speed curve's colour (the return curve takes the augmentation's colour).
 SPEED_COLOR = "#333333"
-
-# gymnasium's BipedalWalker hull polygon and hip anchor, in px (HULL_POLY, LEG_DOWN * SCALE)
-HULL_POLY_PX = ((-30.0, 9.0), (6.0, 9.0), (34.0, 1.0), (34.0, -8.0), (-30.0, -8.0))
-HIP_Y_PX = -8.0
 
 
 def augmentation_color(name: str) -> str:
@@ -81,171 +71,32 @@ def _save(fig: Figure, path: str | Path | None) -> None:
 
 
 # -- one body -------------------------------------------------------------------------------------
-def _full_body(body: Mapping[str, float]) -> dict[str, float]:
-    full = dict(WALKER_DEFAULTS)
-    for name, value in body.items():
-        if name in WALKER_DEFAULTS and value is not None and math.isfinite(float(value)):
-            full[name] = float(value)
-    return full
-
-
-def _leg_layout(full: Mapping[str, float], gap: float) -> dict[str, float]:
-    """x centre of each leg: leg1 (rear) left of the hip, leg2 right, ``gap`` px apart (and
-    apart from the stock outline drawn at the same centre)."""
-    half = {
-        leg: max(
-            full[f"{leg}_top_w"], full[f"{leg}_bottom_w"],
-            WALKER_DEFAULTS[f"{leg}_top_w"], WALKER_DEFAULTS[f"{leg}_bottom_w"],
-        ) / 2
-        for leg in LEG_NAMES
-    }  # fmt: skip
-    return {"leg1": -(half["leg1"] + gap / 2), "leg2": half["leg2"] + gap / 2}
-
-
-def body_extent(body: Mapping[str, float], gap: float = 3.0) -> tuple[float, float, float, float]:
-    """``(xmin, xmax, ymin, ymax)`` in px of a body as :func:`draw_body` draws it (stock
-    reference included), so several panels can share limits and stay to the same scale."""
-    full = _full_body(body)
-    layout = _leg_layout(full, gap)
-    xs, ys = [], []
-    for sizes in (full, WALKER_DEFAULTS):  # the body and the stock outline at the same centres
-        s = sizes["hull_scale"]
-        xs += [x * s for x, _ in HULL_POLY_PX]
-        ys += [y * s for _, y in HULL_POLY_PX]
-        for leg, cx in layout.items():
-            w = max(sizes[f"{leg}_top_w"], sizes[f"{leg}_bottom_w"])
-            xs += [cx - w / 2, cx + w / 2]
-            ys.append(HIP_Y_PX * s - sizes[f"{leg}_top_h"] - sizes[f"{leg}_bottom_h"])
-    return min(xs), max(xs), min(ys), max(ys)
-
-
 def draw_body(
     ax: Axes,
     body: Mapping[str, float],
     title: str | None = None,
     *,
-    color: str = AUGMENTATION_COLORS["free"],
-    show_stock: bool = True,
-    label_sizes: bool = True,
-    annotate: bool = True,
-    gap: float = 3.0,
-    set_limits: bool = True,
+    robot: str | Robot | None = None,
+    **kwargs,
 ) -> Axes:
-    """Draw one walker body to scale (Box2D px, equal aspect) on ``ax``.
-
-    The hull is the stock polygon (scaled by ``hull_scale`` if the body has one); each leg hangs
-    from the hip below it as two rectangles (upper segment, then lower segment below the knee),
-    leg1 (the rear leg) left of leg2. The real walker has both hips on one point; here they are
-    ``gap`` px apart so both legs show.
-
-    Args:
-        ax: the axes to draw on.
-        body: sizes by name (``leg1_top_w``, ...) in px; missing names take the stock value.
-        title: axes title.
-        color: the legs' colour (leg2 a lighter shade of it).
-        show_stock: outline the stock legs, dashed, for reference.
-        label_sizes: write ``w×h`` beside each segment (leg1's on the left, leg2's on the right).
-        annotate: write leg area (% of stock), the shorter leg's height and the asymmetry below.
-        gap: px between the two legs.
-        set_limits: fit the axes limits to the body (turn off to share limits across panels).
-
-    Returns:
-        ``ax``.
-    """
-    full = _full_body(body)
-    scale = full["hull_scale"]
-    hull = [(x * scale, y * scale) for x, y in HULL_POLY_PX]
-    ax.add_patch(
-        patches.Polygon(hull, closed=True, facecolor="#7f33e5", alpha=0.25, edgecolor="#4c4c7f")
-    )
-    hip_y = HIP_Y_PX * scale
-    layout = _leg_layout(full, gap)
-    for leg, cx in layout.items():
-        face = color if leg == "leg1" else _lighten(color, 0.45)
-        y = hip_y
-        stock_y = HIP_Y_PX
-        for segment in ("top", "bottom"):
-            w, h = full[f"{leg}_{segment}_w"], full[f"{leg}_{segment}_h"]
-            if show_stock:
-                sw, sh = (
-                    WALKER_DEFAULTS[f"{leg}_{segment}_w"],
-                    WALKER_DEFAULTS[f"{leg}_{segment}_h"],
-                )
-                ax.add_patch(
-                    patches.Rectangle(
-                        (cx - sw / 2, stock_y - sh),
-                        sw,
-                        sh,
-                        fill=False,
-                        edgecolor="#888888",
-                        linestyle="--",
-                        linewidth=0.7,
-                        zorder=3,
-                        gid=f"stock_{leg}_{segment}",
-                    )
-                )
-                stock_y -= sh
-            ax.add_patch(
-                patches.Rectangle(
-                    (cx - w / 2, y - h),
-                    w,
-                    h,
-                    facecolor=face,
-                    edgecolor="black",
-                    linewidth=0.6,
-                    zorder=2,
-                    gid=f"{leg}_{segment}",
-                )
-            )
-            if label_sizes:
-                left = leg == "leg1"
-                half = max(w, WALKER_DEFAULTS[f"{leg}_{segment}_w"] if show_stock else 0) / 2
-                ax.text(
-                    cx - half - 1.5 if left else cx + half + 1.5,
-                    y - h / 2,
-                    f"{w:.1f}×{h:.1f}",
-                    ha="right" if left else "left",
-                    va="center",
-                    fontsize=6,
-                )
-            y -= h
-        ax.text(cx, y - 2, leg[-1], ha="center", va="top", fontsize=6, color="#444444")
-    xmin, xmax, ymin, ymax = body_extent(full, gap)
-    ground = min(hip_y - full[f"{leg}_top_h"] - full[f"{leg}_bottom_h"] for leg in LEG_NAMES)
-    ax.axhline(ground, color="#aaaaaa", linewidth=0.8, zorder=0)
-    ax.set_aspect("equal")
-    if set_limits:
-        ax.set_xlim(xmin - 40, xmax + 40)
-        ax.set_ylim(ymin - 12, ymax + 6)
-    ax.set_xticks([])
-    ax.set_yticks([])
-    for spine in ax.spines.values():
-        spine.set_visible(False)
-    if title:
-        ax.set_title(title, fontsize=9)
-    if annotate:
-        ax.set_xlabel(
-            f"leg area {100 * float(leg_area(full)) / STOCK_LEG_AREA:.0f} % · "
-            f"shorter leg {float(shorter_leg_height(full)):.0f} px\n"
-            f"asymmetry {float(asymmetry(full)):.2f}",
-            fontsize=7,
-        )
-    return ax
+    """Draw one body of ``robot`` (default: the walker) to scale on ``ax``: the robot's own
+    :attr:`~morph_rl.robots.Robot.draw_body` (the walker's:
+    :func:`morph_rl.robots.bipedal_walker.draw_body`), with its keyword arguments."""
+    return _robot(robot).draw_body(ax, body, title, **kwargs)
 
 
-def _lighten(color: str, amount: float) -> tuple[float, float, float]:
-    from matplotlib.colors import to_rgb
-
-    r, g, b = to_rgb(color)
-    return (r + (1 - r) * amount, g + (1 - g) * amount, b + (1 - b) * amount)
+def _robot(robot: str | Robot | None) -> Robot:
+    return robot if isinstance(robot, Robot) else get_robot(robot)
 
 
-def _scale_bar(ax: Axes, length: float = 20.0) -> None:
+def _scale_bar(ax: Axes, length: float = 20.0, unit: str = "px") -> None:
     x0, _ = ax.get_xlim()
     y0, _ = ax.get_ylim()
-    x, y = x0 + 4, y0 + 4
+    # the walker's bar sits 4 px in from the corner and its label 1.5 px above it (in body units)
+    inset, lift = length / 5, length * 0.075
+    x, y = x0 + inset, y0 + inset
     ax.plot([x, x + length], [y, y], color="black", linewidth=1.5, solid_capstyle="butt")
-    ax.text(x + length / 2, y + 1.5, f"{length:.0f} px", ha="center", va="bottom", fontsize=6)
+    ax.text(x + length / 2, y + lift, f"{length:g} {unit}", ha="center", va="bottom", fontsize=6)
 
 
 # -- Figure 4 -------------------------------------------------------------------------------------
@@ -254,8 +105,9 @@ def plot_bodies(
 ) -> Figure:
     """Figure 4: the final body (last row's ``body/<which>/*``) of each augmentation, to scale.
 
-    One column per augmentation group, one row per seed (all panels share the same px scale);
-    a group without a given seed leaves that cell empty.
+    One column per augmentation group, one row per seed (all panels of one robot share the same
+    scale: Box2D px for the walker, metres for a MuJoCo robot); a group without a given seed
+    leaves that cell empty. Each body is drawn by its robot (:attr:`Robot.draw_body`).
     """
     groups = group_runs(runs)
     if not groups:
@@ -273,16 +125,18 @@ def plot_bodies(
     nrows, ncols = len(row_keys), len(groups)
     fig = Figure(figsize=(2.5 * ncols, 3.2 * nrows + 0.6), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False)
-    extents = [
-        body_extent(run.body(which))
-        for runs_in_row in cells.values()
-        for run in runs_in_row.values()
-    ]
-    xmin = min(e[0] for e in extents) - 40
-    xmax = max(e[1] for e in extents) + 40
-    ymin = min(e[2] for e in extents) - 12
-    ymax = max(e[3] for e in extents) + 6
-    scale_bar_drawn = False
+    # panels of one robot share its limits, so they are all to the same scale
+    limits: dict[str, tuple[float, float, float, float]] = {}
+    robots: dict[str, Robot] = {}
+    for runs_in_row in cells.values():
+        for run in runs_in_row.values():
+            robot = robots.setdefault(run.robot.name, run.robot)
+            e = robot.body_extent(run.body(which))
+            old = limits.get(robot.name, e)
+            limits[robot.name] = (
+                min(old[0], e[0]), max(old[1], e[1]), min(old[2], e[2]), max(old[3], e[3])
+            )  # fmt: skip
+    scale_bar_drawn: set[str] = set()
     for i, key in enumerate(row_keys):
         for j, group in enumerate(groups):
             ax = axes[i][j]
@@ -293,17 +147,25 @@ def plot_bodies(
             seed = "?" if run.seed is None else run.seed
             flag = " (in progress)" if run.in_progress else ""
             title = f"{group.label}\nseed {seed} · gen {run.generations_done}{flag}"
-            draw_body(ax, run.body(which), title, color=styles[group.label][0], set_limits=False)
-            ax.set_xlim(xmin, xmax)
-            ax.set_ylim(ymin, ymax)
+            robot = robots[run.robot.name]
+            robot.draw_body(
+                ax, run.body(which), title, color=styles[group.label][0], set_limits=False
+            )
+            xmin, xmax, ymin, ymax = limits[robot.name]
+            left, right, bottom, top = robot.draw_margins
+            ax.set_xlim(xmin - left, xmax + right)
+            ax.set_ylim(ymin - bottom, ymax + top)
             ax.title.set_color(styles[group.label][0])
-            if not scale_bar_drawn:
-                _scale_bar(ax)
-                scale_bar_drawn = True
+            if robot.name not in scale_bar_drawn:
+                _scale_bar(ax, *robot.scale_bar)
+                scale_bar_drawn.add(robot.name)
+    if set(robots) == {"bipedal_walker"}:
+        scale = "to scale in Box2D px; dashed: stock legs"
+    else:
+        units = ", ".join(f"{r.title} in {r.scale_bar[1]}" for r in robots.values())
+        scale = f"to scale ({units}); dashed: the stock body"
     fig.suptitle(
-        f"Final bodies (distribution {which}, last logged generation), to scale in Box2D px; "
-        "dashed: stock legs",
-        fontsize=10,
+        f"Final bodies (distribution {which}, last logged generation), {scale}", fontsize=10
     )
     _save(fig, path)
     return fig
@@ -384,13 +246,13 @@ EVAL_AUG = "eval/mean/return_mean"
 
 
 def plot_training_curves(
-    runs: Sequence[Run], path: str | Path | None = None, *, solved: float = SOLVED_RETURN
+    runs: Sequence[Run], path: str | Path | None = None, *, solved: float | None = SOLVED_RETURN
 ) -> Figure:
     """Figure 5: evaluation return of the distribution mean over training, per augmentation.
 
     Four panels: raw and augmented return against generations (top) and against env steps
     (bottom). Lines: mean over seeds; bands: min–max over seeds; a thin line where some seeds'
-    runs have already ended. The raw panels mark the ``solved`` threshold.
+    runs have already ended. The raw panels mark the ``solved`` threshold (``None``: none).
     """
     groups = group_runs(runs)
     if not groups:
@@ -416,7 +278,7 @@ def plot_training_curves(
             running = sum(run.in_progress for run in group.runs)
             extra = f", {running} in progress" if running else ""
             _draw_curve(ax, curve, color, ls, f"{group.label} (n={curve.n_runs}{extra})")
-        if ykey == EVAL_RAW:
+        if ykey == EVAL_RAW and solved is not None and math.isfinite(solved):
             _mark_solved(ax, solved)
         ax.set_xlabel("generation" if xkey == "generation" else "environment steps")
         ax.set_ylabel(f"evaluation return ({what})")

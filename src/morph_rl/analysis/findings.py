@@ -29,22 +29,40 @@ from typing import Any
 
 import numpy as np
 
-from morph_rl.analysis.runs import Run, RunGroup, group_runs
+from morph_rl.analysis.runs import Run, RunGroup, group_runs, limb_sizes
 from morph_rl.analysis.statistics import RULE, all_runs, sample_stats, verdict
 from morph_rl.analysis.summary import confirmed_solved, first_above, format_steps
-from morph_rl.morphology import LEG_SIZE_NAMES
+from morph_rl.robots import Robot
 
 EVAL_RAW = "eval/mean/raw_return_mean"
 BODY_SPEED = "body/evolution_speed"
 GENE_SPEED = "es/body/mu_change_norm"
-#: F1: the body statistic each augmentation is meant to move, and which way (against free).
+#: F1: the walker's body statistic each augmentation is meant to move, and which way (against
+#: free); a robot's: :func:`f1_targets`.
 F1_TARGETS = {
     "symmetric": ("asymmetry", "below"),
     "small": ("leg_area_pct", "below"),
     "tall": ("shorter_leg_height", "above"),
 }
-#: F3's milestones: eval raw return levels of the mean genome, then the confirmed solve.
+#: F3's milestones on the walker: eval raw return levels of the mean genome, then the confirmed
+#: solve; a robot's: :func:`f3_milestones`.
 F3_MILESTONES = ("eval>0", "eval>200", "solved")
+_DIRECTIONS = {"symmetric": "below", "small": "below", "tall": "above"}
+
+
+def f1_targets(robot: Robot) -> dict[str, tuple[str, str]]:
+    """The statistic each of the robot's augmentations reads (its ``_pct`` form where the robot
+    logs one), and which way it should move against free."""
+    stats = robot.stock_stats
+    out = {}
+    for augmentation, key in robot.augmentation_stats.items():
+        out[augmentation] = (f"{key}_pct" if f"{key}_pct" in stats else key, _DIRECTIONS[augmentation])
+    return out
+
+
+def f3_milestones(robot: Robot) -> tuple[str, ...]:
+    """The robot's two learning-speed milestones (:attr:`Robot.milestones`), then the solve."""
+    return (*(f"eval>{level:g}" for level in robot.milestones), "solved")
 SETTLED_FRACTION = 0.2
 RISE_WINDOW = 3
 
@@ -74,7 +92,7 @@ def settle_and_rise(run: Run) -> dict[str, float]:
     """The generation the mean body settles, the generation of the eval return's steepest
     rise, and the lag between them (rise minus settle; NaN where either is undefined)."""
     gens = run.metrics.get("generation")
-    names = [f"body/mean/{n}" for n in LEG_SIZE_NAMES if f"body/mean/{n}" in run.metrics]
+    names = [f"body/mean/{n}" for n in limb_sizes(run.robot) if f"body/mean/{n}" in run.metrics]
     out = dict.fromkeys(("settled_generation", "rise_generation", "lag"), math.nan)
     if names:
         original = np.array([run.original_body[n.rsplit("/", 1)[-1]] for n in names])
@@ -104,16 +122,15 @@ def settle_and_rise(run: Run) -> dict[str, float]:
 def run_findings(run: Run) -> dict[str, Any]:
     """Every per-run number the findings use."""
     stats = run.body_stats("mean")
+    robot = run.robot
     body_tenths = speed_by_tenths(run, BODY_SPEED)
     gene_tenths = speed_by_tenths(run, GENE_SPEED)
     return {
         "seed": run.seed,
         "path": str(run.path),
         "env_steps_done": run.env_steps,
-        "body": {
-            k: stats.get(k, math.nan) for k in ("asymmetry", "leg_area_pct", "shorter_leg_height")
-        },
-        "steps_to": {m: steps_to(run, m) for m in F3_MILESTONES},
+        "body": {k: stats.get(k, math.nan) for k, _ in f1_targets(robot).values()},
+        "steps_to": {m: steps_to(run, m) for m in f3_milestones(robot)},
         "speed": {"body": body_tenths, "gene": gene_tenths},
         "speed_falls": {
             space: (t[9] < t[1]) if math.isfinite(t[9]) and math.isfinite(t[1]) else None
@@ -144,8 +161,9 @@ def findings(runs: Sequence[Run]) -> dict[str, Any]:
         entry["F4"] = _f4(rows)
         if ref_rows is not None:
             entry["against"] = reference.label
-            if group.augmentation in F1_TARGETS:
-                entry["F1"] = _f1(group.augmentation, rows, ref_rows)
+            targets = f1_targets(group.runs[0].robot)
+            if group.augmentation in targets:
+                entry["F1"] = _f1(targets[group.augmentation], rows, ref_rows)
             entry["F3"] = {
                 m: {
                     "group": sample_stats([r["steps_to"][m] for r in rows]),
@@ -156,7 +174,7 @@ def findings(runs: Sequence[Run]) -> dict[str, Any]:
                         "above",
                     ),
                 }
-                for m in F3_MILESTONES
+                for m in f3_milestones(group.runs[0].robot)
             }
         out["groups"][group.label] = entry
     return out
@@ -166,8 +184,8 @@ def _setting(group: RunGroup) -> str:
     return repr(sorted(group.context.items()))
 
 
-def _f1(augmentation: str, rows, ref_rows) -> dict[str, Any]:
-    key, direction = F1_TARGETS[augmentation]
+def _f1(target: tuple[str, str], rows, ref_rows) -> dict[str, Any]:
+    key, direction = target
     ours = [r["body"][key] for r in rows]
     theirs = [r["body"][key] for r in ref_rows]
     return {

@@ -27,10 +27,12 @@ import numpy as np
 from morph_rl.analysis.runs import Run
 from morph_rl.analysis.summary import confirmed_solved, first_above, format_steps, to_jsonable
 
-#: Eval raw returns whose first crossing the table reports.
+#: The walker's eval raw returns whose first crossing the table reports (a robot's:
+#: :attr:`morph_rl.robots.Robot.milestones`).
 MILESTONES = (0.0, 200.0)
 #: Config keys that tell configurations apart (shown only where the runs differ in them).
 RECIPE_KEYS = (
+    "robot.name",
     "preset_name",
     "morphology.name",
     "augmentation.name",
@@ -82,10 +84,13 @@ class Reached:
 
 
 def recipe(run: Run, keys: Sequence[str] = RECIPE_KEYS) -> dict[str, Any]:
-    """The run's values of ``keys`` (``preset_name`` defaults to ``default``)."""
+    """The run's values of ``keys`` (``preset_name`` defaults to ``default``, ``robot.name`` to
+    the walker)."""
     values = {key: run.cfg(key) for key in keys}
     if values.get("preset_name") is None:
         values["preset_name"] = "default"
+    if "robot.name" in values and values["robot.name"] is None:
+        values["robot.name"] = run.robot_name  # runs from before there were robots
     return values
 
 
@@ -114,8 +119,13 @@ def test_score(run: Run) -> dict[str, Any] | None:
     }
 
 
-def learning_speed(runs: Sequence[Run]) -> list[dict[str, Any]]:
-    """One row per configuration (runs sorted by seed), as plain data."""
+def learning_speed(
+    runs: Sequence[Run], milestones: Sequence[float] | None = None
+) -> list[dict[str, Any]]:
+    """One row per configuration (runs sorted by seed), as plain data; ``milestones``: the eval
+    raw returns reported (default: the first run's robot's, the walker's 0 and 200)."""
+    if milestones is None:
+        milestones = runs[0].robot.milestones if runs else MILESTONES
     recipes = [recipe(run) for run in runs]
     varying = [k for k in RECIPE_KEYS if len({json.dumps(r[k]) for r in recipes}) > 1]
     groups: dict[str, list[Run]] = {}
@@ -125,7 +135,7 @@ def learning_speed(runs: Sequence[Run]) -> list[dict[str, Any]]:
     for label, members in groups.items():
         members.sort(key=lambda r: (r.seed is None, r.seed or 0))
         reached = {}
-        for level in MILESTONES:
+        for level in milestones:
             points = [first_above(run, level) for run in members]
             reached[f"eval>{level:g}"] = Reached(
                 [p[1] for p in points], [p[2] / 60 for p in points]
@@ -182,13 +192,17 @@ def _format_test(row: Mapping[str, Any]) -> str:
 
 def learning_speed_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """The table as markdown, with how to read it."""
+    levels = [k for k in rows[0]["reached"] if k.startswith("eval>")] if rows else []
     header = ["configuration", "seeds"]
-    header += [f"env steps to eval > {level:g}" for level in MILESTONES]
+    header += [f"env steps to eval > {level.removeprefix('eval>')}" for level in levels]
     header += ["env steps to a confirmed solve", "final test score (raw)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for row in rows:
         cells = [row["configuration"], ", ".join(str(s) for s in row["seeds"])]
-        cells += [_format_reached(row["reached"][f"eval>{level:g}"]) for level in MILESTONES]
+        cells += [
+            _format_reached(row["reached"][level]) if level in row["reached"] else "—"
+            for level in levels
+        ]
         cells += [_format_reached(row["reached"]["solved"]), _format_test(row)]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [

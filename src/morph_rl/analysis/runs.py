@@ -28,7 +28,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from morph_rl import run_files
-from morph_rl.morphology import WALKER_DEFAULTS, get_spec
+from morph_rl.morphology import get_spec
+from morph_rl.robots import DEFAULT_ROBOT, Robot, get_robot
 
 log = logging.getLogger(__name__)
 
@@ -168,8 +169,23 @@ class Run:
             return None
 
     @property
+    def robot_name(self) -> str:
+        """``robot.name`` of the config (runs from before there were robots: the walker)."""
+        return str(self.cfg("robot.name") or DEFAULT_ROBOT)
+
+    @property
+    def robot(self) -> Robot:
+        """The run's robot from the registry (its ``robot.module`` imported first); the walker,
+        with a warning, when it cannot be found here."""
+        try:
+            return get_robot(self.robot_name, self.cfg("robot.module"))
+        except ValueError as err:
+            log.warning("%s: %s; reading it as the walker", self.path, err)
+            return get_robot(DEFAULT_ROBOT)
+
+    @property
     def terrain(self) -> str:
-        return str(self.cfg("env.terrain", "bipedal"))
+        return str(self.cfg("env.terrain") or next(iter(self.robot.terrains)))
 
     @property
     def morphology(self) -> str:
@@ -213,9 +229,10 @@ class Run:
     @property
     def original_body(self) -> dict[str, float]:
         """Gene-0 sizes of the run's morphology (stock sizes for unknown or fixed ones)."""
-        values = dict(WALKER_DEFAULTS)
+        robot = self.robot
+        values = dict(robot.quantities)
         try:
-            spec = get_spec(self.morphology)
+            spec = get_spec(self.morphology, robot=robot.name)
         except ValueError:
             return values
         values.update(dict(zip(spec.names, spec.original.tolist(), strict=True)))
@@ -225,7 +242,7 @@ class Run:
         """Index of the last row that logs the ``which`` body (``-1`` if none does): a run that
         stops early ends with an evaluation-only row."""
         finite = np.zeros(len(self.metrics), dtype=bool)
-        for name in WALKER_DEFAULTS:
+        for name in self.robot.quantities:
             column = self.metrics.get(f"body/{which}/{name}")
             if len(column):
                 finite |= np.isfinite(column)
@@ -236,22 +253,22 @@ class Run:
         """Logged body of one row (``which``: ``"mean"`` or ``"best"``; ``row``: default the
         last row that logs it, see :meth:`body_row`) in physical units.
 
-        Every walker quantity that the row logs as ``body/<which>/<name>``; derived quantities
-        (``leg_area``, ``asymmetry``, ...) are left out, see :meth:`body_stats`.
+        Every body quantity of the robot that the row logs as ``body/<which>/<name>``; derived
+        quantities (``leg_area``, ``asymmetry``, ...) are left out, see :meth:`body_stats`.
         """
         row = self.body_row(which) if row is None else row
         out = {}
-        for name in WALKER_DEFAULTS:
+        for name in self.robot.quantities:
             column = self.metrics.get(f"body/{which}/{name}")
             if len(column) and np.isfinite(column[row]):
                 out[name] = float(column[row])
         return out
 
     def body_stats(self, which: str = "mean", row: int | None = None) -> dict[str, float]:
-        """Logged derived body quantities of one row (default as :meth:`body`; NaN where not
-        logged)."""
+        """Logged derived body quantities of one row (the robot's statistics and the factor;
+        default row as :meth:`body`; NaN where not logged)."""
         row = self.body_row(which) if row is None else row
-        names = ("leg_area", "leg_area_pct", "shorter_leg_height", "asymmetry", "factor")
+        names = (*self.robot.stock_stats, "factor")
         return {
             name: float(self.metrics.get(f"body/{which}/{name}")[row])
             if len(self.metrics)
@@ -264,6 +281,12 @@ class Run:
         """``<augmentation> seed <seed>`` for legends and titles."""
         seed = "?" if self.seed is None else self.seed
         return f"{self.augmentation} seed {seed}"
+
+
+def limb_sizes(robot: Robot) -> list[str]:
+    """The body quantities a robot's legs are made of: all of them but the walker's optional
+    hull size and leg density."""
+    return [name for name in robot.quantities if name not in ("hull_scale", "leg_density")]
 
 
 # -- discovery ------------------------------------------------------------------------------------
@@ -497,7 +520,7 @@ def load_runs(paths: Iterable[str | Path]) -> tuple[list[Run], list[SkippedRun]]
 
 # -- grouping ---------------------------------------------------------------------------------------
 #: Config entries that split runs of one augmentation into separate groups when they differ.
-CONTEXT_KEYS = ("env.terrain", "morphology.name", "augmentation.params")
+CONTEXT_KEYS = ("robot.name", "env.terrain", "morphology.name", "augmentation.params")
 
 
 @dataclass
@@ -516,8 +539,10 @@ class RunGroup:
 
 def _context_value(run: Run, key: str) -> Any:
     value = run.cfg(key)
+    if key == "robot.name" and value is None:
+        return DEFAULT_ROBOT
     if key == "env.terrain" and value is None:
-        return "bipedal"
+        return run.terrain
     if key == "morphology.name" and value is None:
         return "legs"
     return value
@@ -537,7 +562,7 @@ def augmentation_order(name: str) -> tuple[int, str]:
 
 
 def group_runs(runs: Sequence[Run]) -> list[RunGroup]:
-    """Group runs by augmentation, split further by terrain / morphology / augmentation params
+    """Group runs by augmentation, split further by robot / terrain / morphology / augmentation params
     where the runs of one augmentation differ in them. Runs in a group are sorted by seed.
     """
     by_aug: dict[str, list[Run]] = {}

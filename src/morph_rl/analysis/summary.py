@@ -7,11 +7,13 @@ Conventions, stated once and repeated in the report:
 * ``±`` is the sample standard deviation over the runs (seeds) of a group (``ddof=1``; none
   for a single run), always shown with n;
 * a run is *solved* at the first evaluation whose raw return of the distribution mean genome
-  (``eval/mean/raw_return_mean``) is strictly above the threshold (300); the generations and env
+  (``eval/mean/raw_return_mean``) is strictly above the threshold (the robot's solved score, the
+  walker's 300; a robot without one is never solved); the generations and env
   steps of that row are reported, and a group's value is the mean over its runs that got there;
 * learning speed compares the runs on one env-step axis: the mean genome's evaluation raw return
   at fractions of the shortest run's env steps (the last evaluation at or before each), and the
-  env steps to the first evaluation above 0, 100, 200 and 300;
+  env steps to the first evaluation above the robot's return levels (the walker's 0, 100, 200)
+  and the threshold;
 * a long evaluation is the ``evaluation/evaluation.json`` that ``python -m morph_rl.evaluate``
   writes into a run (100 episodes by default), reported as mean ± std over episodes per run and
   over runs per group, as Ha 2019 reports its scores.
@@ -29,30 +31,46 @@ from typing import Any
 import numpy as np
 
 from morph_rl.analysis.figures import EVAL_AUG, EVAL_RAW
-from morph_rl.analysis.runs import Run, SkippedRun, group_runs, nanmean
+from morph_rl.analysis.runs import Run, SkippedRun, group_runs, limb_sizes, nanmean
 from morph_rl.morphology import (
-    LEG_SIZE_NAMES,
     STOCK_LEG_AREA,
     STOCK_SHORTER_LEG_HEIGHT,
-    WALKER_DEFAULTS,
-    asymmetry,
-    leg_area,
-    shorter_leg_height,
 )
+from morph_rl.robots import DEFAULT_ROBOT, Robot, get_robot
 from morph_rl.task import SOLVED_RETURN
 
 EVAL_BEST_RAW = "eval/best/raw_return_mean"
-#: Eval raw returns whose first crossing the learning-speed table reports (300: solved).
+#: The walker's eval raw returns whose first crossing the learning-speed table reports (300:
+#: solved); a robot's are its :attr:`~morph_rl.robots.Robot.return_levels` and its solved score.
 RETURN_THRESHOLDS = (0.0, 100.0, 200.0, SOLVED_RETURN)
 #: Fractions of the shortest run's env steps at which the learning curves are compared.
 BUDGET_FRACTIONS = (0.25, 0.5, 1.0)
-#: Derived body quantities of the table: key, label, stock value.
+#: The walker's derived body quantities of the table: key, label, stock value (a robot's:
+#: :func:`body_stat_rows`).
 BODY_STATS = (
     ("leg_area_pct", "leg area (% of stock)", 100.0),
     ("leg_area", "leg area (px²)", STOCK_LEG_AREA),
     ("shorter_leg_height", "shorter leg height (px)", STOCK_SHORTER_LEG_HEIGHT),
     ("asymmetry", "asymmetry ‖(v_l − v_r)/v_l‖", 0.0),
 )
+
+
+def body_stat_rows(robot: Robot) -> tuple[tuple[str, str, float], ...]:
+    """``(key, label, stock value)`` of the robot's derived body quantities, in table order."""
+    stock = robot.stock_stats
+    return tuple((s.key, s.label, stock[s.key]) for s in robot.stat_labels)
+
+
+def return_thresholds(robot: Robot, threshold: float) -> tuple[float, ...]:
+    """The eval raw returns whose first crossing is reported: the robot's levels, then
+    ``threshold`` (its solved score) where it has one."""
+    levels = tuple(robot.return_levels)
+    return (*levels, threshold) if math.isfinite(threshold) else levels
+
+
+def threshold_text(threshold: float) -> str:
+    """``"300"``, or ``"a solved score"`` for a robot without one (an infinite threshold)."""
+    return f"{threshold:g}" if math.isfinite(threshold) else "a solved score (none)"
 
 
 def _stats(values: Sequence[float]) -> dict[str, Any]:
@@ -146,20 +164,14 @@ def speed_tenths(run: Run) -> tuple[float, float]:
 def final_body(run: Run) -> dict[str, float]:
     """The last row's mean body: logged sizes, and derived quantities (logged, or computed from
     the sizes when not logged)."""
+    robot = run.robot
     sizes = run.body("mean")
-    out = {
-        name: sizes.get(name, math.nan) for name in (*LEG_SIZE_NAMES, "hull_scale", "leg_density")
-    }
+    out = {name: sizes.get(name, math.nan) for name in robot.quantities}
     stats = run.body_stats("mean")
-    full = dict(WALKER_DEFAULTS) | sizes
-    have_legs = all(name in sizes for name in LEG_SIZE_NAMES)
-    computed = {
-        "leg_area": float(leg_area(full)),
-        "leg_area_pct": 100 * float(leg_area(full)) / STOCK_LEG_AREA,
-        "shorter_leg_height": float(shorter_leg_height(full)),
-        "asymmetry": float(asymmetry(full)),
-    }
-    for key, _, _ in BODY_STATS:
+    full = dict(robot.quantities) | sizes
+    have_legs = all(name in sizes for name in limb_sizes(robot))
+    computed = {key: float(value) for key, value in robot.stats(full).items()}
+    for key, _, _ in body_stat_rows(robot):
         logged = stats.get(key, math.nan)
         out[key] = logged if math.isfinite(logged) else (computed[key] if have_legs else math.nan)
     out["factor"] = stats.get("factor", math.nan)
@@ -177,6 +189,7 @@ def run_summary(run: Run, threshold: float = SOLVED_RETURN) -> dict[str, Any]:
         "path": str(run.path),
         "augmentation": run.augmentation,
         "seed": run.seed,
+        "robot": run.robot.name,
         "terrain": run.terrain,
         "morphology": run.morphology,
         "experiment_name": run.experiment_name,
@@ -197,7 +210,9 @@ def run_summary(run: Run, threshold: float = SOLVED_RETURN) -> dict[str, Any]:
         "original_body": run.original_body,
         "evolution_speed_first_tenth": first,
         "evolution_speed_last_tenth": last,
-        "env_steps_to": {f"{t:g}": first_solved(run, t)[1] for t in RETURN_THRESHOLDS},
+        "env_steps_to": {
+            f"{t:g}": first_solved(run, t)[1] for t in return_thresholds(run.robot, threshold)
+        },
         "long_eval": long_evaluation(run),
         "notes": list(run.notes),
     }
@@ -223,18 +238,20 @@ def summarize(
         reached = [r for r in rows if math.isfinite(r["solved_generation"])]
         body = {}
         original = rows[0]["original_body"]
-        for name in (*LEG_SIZE_NAMES, "hull_scale", "leg_density"):
+        robot = group.runs[0].robot
+        for name in robot.quantities:
             stats = _stats([r["body"][name] for r in rows])
-            if stats["n"] == 0 and name not in LEG_SIZE_NAMES:
+            if stats["n"] == 0 and name in ("hull_scale", "leg_density"):
                 continue
             stats["original"] = original[name]
             stats["pct_of_original"] = 100 * stats["mean"] / original[name]
             body[name] = stats
-        for key, _, _ in (*BODY_STATS, ("factor", "", 1.0)):
+        for key, _, _ in (*body_stat_rows(robot), ("factor", "", 1.0)):
             body[key] = _stats([r["body"][key] for r in rows])
         gens_done = [r["generations_done"] for r in rows]
         out_groups[group.label] = {
             "augmentation": group.augmentation,
+            "robot": robot.name,
             "context": group.context,
             "n_runs": len(rows),
             "seeds": group.seeds,
@@ -397,8 +414,9 @@ def _confirmed_lines(summary: Mapping[str, Any]) -> list[str]:
         "check raw return",
     ]
     note = (
-        "`stop_when_solved`: the first evaluation whose top genome scored >= 300 on the eval "
-        "seeds and again over the check's episodes (the seeds of `python -m morph_rl.evaluate`)."
+        "`stop_when_solved`: the first evaluation whose top genome scored >= "
+        f"{threshold_text(summary['solved_threshold'])} on the eval seeds and again over the "
+        "check's episodes (the seeds of `python -m morph_rl.evaluate`)."
     )
     return ["## Stopped as solved", "", *_table(header, rows), "", note, ""]
 
@@ -438,7 +456,10 @@ def _learning_speed_lines(summary: Mapping[str, Any]) -> list[str]:
     rows = [
         [label]
         + [format_mean_std(stats) for stats in g["eval_raw_at"]]
-        + [_format_reached(g["env_steps_to"][t]) for t in thresholds]
+        + [
+            _format_reached(g["env_steps_to"][t]) if t in g["env_steps_to"] else "—"
+            for t in thresholds
+        ]
         for label, g in groups.items()
     ]
     lines += _table(header, rows)
@@ -485,7 +506,7 @@ def _long_eval_lines(summary: Mapping[str, Any]) -> list[str]:
             "raw return (± over runs)",
             "per run (± over episodes)",
             "falls",
-            "solved (mean >= 300)",
+            f"solved (mean >= {threshold_text(summary['solved_threshold'])})",
         ],
         rows,
     )
@@ -506,6 +527,41 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     return lines
 
 
+def _size_label(robot: Robot, name: str) -> str:
+    unit = robot.units.get(name, "")
+    if robot.name == DEFAULT_ROBOT and name == "leg_density":
+        unit = ""  # the walker's table has always shown the density bare
+    return f"{name} ({unit})" if unit else name
+
+
+def _body_rows(
+    robot: Robot, groups: Mapping[str, Any], labels: Sequence[str]
+) -> list[list[str]]:
+    """The final-body table of one robot's groups: its sizes, statistics and the factor."""
+    rows = []
+    sizes = [n for n in robot.quantities if any(n in groups[lb]["body"] for lb in labels)]
+    for name in sizes:
+        row = [_size_label(robot, name), f"{robot.quantities[name]:g}"]
+        for label in labels:
+            stats = groups[label]["body"].get(name)
+            if stats is None or stats["n"] == 0:
+                row.append("—")
+            else:
+                row.append(f"{format_mean_std(stats, '.2f')} ({stats['pct_of_original']:.0f} %)")
+        rows.append(row)
+    stock = robot.stock_stats
+    for stat in robot.stat_labels:
+        rows.append(
+            [stat.label, f"{stock[stat.key]:g}"]
+            + [format_mean_std(groups[lb]["body"][stat.key], stat.fmt) for lb in labels]
+        )
+    rows.append(
+        ["augmentation factor", "—"]
+        + [format_mean_std(groups[lb]["body"]["factor"], ".3f") for lb in labels]
+    )
+    return rows
+
+
 def summary_markdown(summary: Mapping[str, Any]) -> str:
     """The report's tables as markdown."""
     groups = summary["groups"]
@@ -518,7 +574,8 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
         f"{len(summary['in_progress'])} in progress. ± is the {summary['std']}. "
         f"Final values are each run's last logged row (evaluation returns: its last evaluation "
         f"row). Solved: the first evaluation of the distribution mean genome with raw return "
-        f"> {threshold:g}; the group value is the mean over the runs that got there (k/n).",
+        f"> {threshold_text(threshold)}; the group value is the mean over the runs that got "
+        "there (k/n).",
         "",
     ]
     lines += [f"*Note: {note}.*" for note in summary["notes"]]
@@ -557,9 +614,9 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
             "final eval raw",
             "final eval augmented",
             "final eval raw, best-ever genome",
-            f"generations to {threshold:g}",
-            f"env steps to {threshold:g}",
-            f"training time to {threshold:g}",
+            f"generations to {threshold_text(threshold)}",
+            f"env steps to {threshold_text(threshold)}",
+            f"training time to {threshold_text(threshold)}",
         ],
         rows,
     )
@@ -569,34 +626,16 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
     lines += _learning_speed_lines(summary)
     lines += _long_eval_lines(summary)
     lines += ["## Final bodies (distribution mean, last row)", ""]
-    labels = list(groups)
-    body_rows = []
-    size_names = [
-        n for n in (*LEG_SIZE_NAMES, "hull_scale", "leg_density")
-        if any(n in g["body"] for g in groups.values())
-    ]  # fmt: skip
-    for name in size_names:
-        unit = "px" if name in LEG_SIZE_NAMES else ("x" if name == "hull_scale" else "")
-        row = [f"{name} ({unit})" if unit else name, f"{WALKER_DEFAULTS[name]:g}"]
-        for label in labels:
-            stats = groups[label]["body"].get(name)
-            if stats is None or stats["n"] == 0:
-                row.append("—")
-            else:
-                row.append(f"{format_mean_std(stats, '.2f')} ({stats['pct_of_original']:.0f} %)")
-        body_rows.append(row)
-    for key, text, stock in BODY_STATS:
-        fmt = ".2f" if key == "asymmetry" else ".1f"
-        row = [text, f"{stock:g}"] + [
-            format_mean_std(groups[lb]["body"][key], fmt) for lb in labels
-        ]
-        body_rows.append(row)
-    body_rows.append(
-        ["augmentation factor", "—"]
-        + [format_mean_std(groups[lb]["body"]["factor"], ".3f") for lb in labels]
-    )
-    lines += _table(["quantity", "stock", *labels], body_rows)
-    lines += ["", "Sizes: mean ± std over seeds, (mean as % of the original size).", ""]
+    by_robot: dict[str, list[str]] = {}
+    for label, g in groups.items():
+        by_robot.setdefault(g.get("robot", DEFAULT_ROBOT), []).append(label)
+    for name, labels in by_robot.items():
+        robot = get_robot(name)
+        if len(by_robot) > 1:
+            lines += [f"### {robot.title}", ""]
+        lines += _table(["quantity", "stock", *labels], _body_rows(robot, groups, labels))
+        lines += [""]
+    lines += ["Sizes: mean ± std over seeds, (mean as % of the original size).", ""]
 
     lines += ["## Evolution speed", ""]
     rows = []
@@ -656,7 +695,7 @@ def summary_markdown(summary: Mapping[str, Any]) -> str:
             "generations",
             "env steps",
             "final eval raw",
-            f"gen to {threshold:g}",
+            f"gen to {threshold_text(threshold)}",
             "notes",
         ],
         rows,

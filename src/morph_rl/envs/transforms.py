@@ -15,6 +15,29 @@ from morph_rl.augmentations import Augmentation
 from morph_rl.morphology import MorphologySpec
 
 
+def with_body_transforms(
+    base,
+    spec: MorphologySpec,
+    augmentation: Augmentation | None = None,
+    append_body_to_observation: bool = False,
+    fall_is_penalty: bool = True,
+):
+    """``base`` (a population env with ``set_bodies``) under :class:`BodyParams` and
+    :class:`AugmentReward`; ``fall_is_penalty=False`` scales the fall step's reward too (a robot
+    whose fall carries no fixed penalty)."""
+    from torchrl.envs import Compose, TransformedEnv
+
+    transforms = Compose(
+        BodyParams(spec, append_to_observation=append_body_to_observation),
+        AugmentReward(
+            augmentation or Augmentation(robot=spec.robot),
+            spec,
+            fell_key="fell" if fall_is_penalty else None,
+        ),
+    )
+    return TransformedEnv(base, transforms)
+
+
 def _reset_slots(tensordict: TensorDictBase | None, n: int) -> np.ndarray:
     """Indices of the slots a (possibly partial) reset applies to."""
     if tensordict is not None and "_reset" in tensordict.keys():
@@ -152,7 +175,8 @@ class AugmentReward(Transform):
         out_keys: where the augmented reward(s) go. Defaults to ``in_keys``.
         raw_reward_key: where the raw reward is kept. Defaults to ``"raw_reward"``.
         body_key: the physical body. Defaults to ``"body"``.
-        fell_key: the fall flag. Defaults to ``"fell"``.
+        fell_key: the fall flag. Defaults to ``"fell"``; ``None``: the reward of a fall step is
+            scaled like any other (a robot whose fall carries no fixed penalty).
         factor_key: where the per-episode factor is written. Defaults to ``"reward_factor"``.
     """
 
@@ -164,7 +188,7 @@ class AugmentReward(Transform):
         out_keys: Sequence[NestedKey] | None = None,
         raw_reward_key: NestedKey = "raw_reward",
         body_key: NestedKey = "body",
-        fell_key: NestedKey = "fell",
+        fell_key: NestedKey | None = "fell",
         factor_key: NestedKey = "reward_factor",
     ) -> None:
         in_keys = ["reward"] if in_keys is None else list(in_keys)
@@ -178,7 +202,7 @@ class AugmentReward(Transform):
         self.body_key = body_key
         self.fell_key = fell_key
         self.factor_key = factor_key
-        self.scale_fall = augmentation.fall_penalty == "scaled"
+        self.scale_fall = augmentation.fall_penalty == "scaled" or fell_key is None
         self.register_buffer("factor", torch.empty(0))
 
     def factors(self, bodies: np.ndarray) -> np.ndarray:

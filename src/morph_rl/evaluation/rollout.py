@@ -18,9 +18,9 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase
 
 from morph_rl.augmentations import Augmentation
-from morph_rl.envs.population import make_population_env
 from morph_rl.genome import GenomeLayout
 from morph_rl.policy import make_population_policy
+from morph_rl.robots import Robot, get_robot
 from morph_rl.task import RETURN_AS_FITNESS, FitnessRule
 
 log = logging.getLogger(__name__)
@@ -51,25 +51,34 @@ class RolloutSpec:
     Args:
         layout: the genome layout (policy spec, morphology spec, what evolves).
         augmentation: the reward augmentation.
-        terrain: ``"bipedal"`` or ``"hardcore"``.
-        num_slots: walkers stepped together by one worker.
+        terrain: one of the robot's terrains (the walker's ``"bipedal"`` or ``"hardcore"``;
+            ``None``: its first, the walker's ``"bipedal"``).
+        num_slots: episodes stepped together by one worker.
         max_episode_steps: time limit (``None``: stock 1600 / 2000).
         body_conditioned: append the normalized body to the policy's observation.
         fitness_rule: how a training episode's return becomes its fitness.
+        robot_module: the module registering the robot (``layout.morphology.robot``) when it
+            is a user's own; imported where the env is made (evaluation workers).
     """
 
     layout: GenomeLayout
     augmentation: Augmentation = field(default_factory=Augmentation)
-    terrain: str = "bipedal"
+    terrain: str | None = None
     num_slots: int = 64
     max_episode_steps: int | None = None
     body_conditioned: bool = False
     fitness_rule: FitnessRule = field(default_factory=FitnessRule)
+    robot_module: str | None = None
+
+    @property
+    def robot(self) -> Robot:
+        return get_robot(self.layout.morphology.robot, self.robot_module)
 
     def make_env(self, num_slots: int | None = None, render_mode: str | None = None) -> EnvBase:
-        return make_population_env(
+        """The robot's population env (:attr:`morph_rl.robots.Robot.population_env`)."""
+        return self.robot.make_population_env(
             num_slots or self.num_slots,
-            terrain=self.terrain,
+            terrain=self.terrain or next(iter(self.robot.terrains)),
             spec=self.layout.morphology,
             augmentation=self.augmentation,
             append_body_to_observation=self.body_conditioned,

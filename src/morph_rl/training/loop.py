@@ -133,7 +133,7 @@ class Trainer:
         state.generation += 1
         state.env_steps += steps
         state.episodes += results.lengths.size
-        metrics = population_metrics(results)
+        metrics = population_metrics(results, layout.policy.action_dim)
         mean_body = layout.body(self.strategy.mu)
         metrics.update(body_metrics("mean", mean_body, spec, augmentation))
         best = self.strategy.generation_best
@@ -147,7 +147,8 @@ class Trainer:
 
     def evaluate(self, evaluator: Evaluator) -> dict[str, float]:
         """Score the mean genome (and the best-ever) on the fixed evaluation seeds; with
-        ``stop_when_solved``, check a score >= 300 (:func:`~.solved_check.check_solved`)."""
+        ``stop_when_solved``, check a score >= the robot's solved one (the walker's 300,
+        :func:`~.solved_check.check_solved`)."""
         candidates = {"mean": self.plain.mean(self.strategy)}
         best_ever = self.plain.best_ever(self.strategy, self.state)
         if self.cfg.eval.best_ever and best_ever is not None:
@@ -158,14 +159,18 @@ class Trainer:
         results = evaluator.evaluate(genomes.numpy(), seeds)
         metrics, scores = {}, {}
         for k, name in enumerate(candidates):
-            metrics.update(eval_metrics(name, results.select(slice(k * e, (k + 1) * e))))
+            part = results.select(slice(k * e, (k + 1) * e))
+            metrics.update(eval_metrics(name, part, self.parts.layout.policy.action_dim))
             scores[name] = metrics[f"eval/{name}/raw_return_mean"]
             if math.isfinite(scores[name]):
                 self.state.offer_best_eval(candidates[name], scores[name], name)
         self.state.history.append(scores["mean"])
         if self.cfg.stop_when_solved:
             episodes = self.cfg.eval.solved_check_episodes
-            metrics.update(check_solved(evaluator, candidates, scores, self.state, episodes, e))
+            threshold = self.parts.rollout.robot.solved_return
+            metrics.update(
+                check_solved(evaluator, candidates, scores, self.state, episodes, e, threshold)
+            )
         metrics["eval/best_score"] = self.state.best_eval["raw_return_mean"]
         return metrics
 
@@ -174,7 +179,9 @@ class Trainer:
         layout, media_dir = self.parts.layout, self.run_dir / MEDIA_DIR
         body = layout.morphology.full_body(layout.body(self.strategy.mu))
         title = f"{self.cfg.augmentation.name}, generation {self.state.generation}"
-        image = save_body_picture(body, media_dir / f"body_{tag}.png", title=title)
+        image = save_body_picture(
+            body, media_dir / f"body_{tag}.png", title=title, robot=layout.morphology.robot
+        )
         video = None
         if self.cfg.media.video:
             video, _ = record_episode(

@@ -6,13 +6,8 @@ import numpy as np
 
 from morph_rl.augmentations import Augmentation
 from morph_rl.evaluation.rollout import EpisodeResults
-from morph_rl.morphology import (
-    STOCK_LEG_AREA,
-    MorphologySpec,
-    asymmetry,
-    leg_area,
-    shorter_leg_height,
-)
+from morph_rl.morphology import MorphologySpec
+from morph_rl.robots import get_robot
 from morph_rl.task import ACTION_DIM
 
 
@@ -28,9 +23,9 @@ def _stats(prefix: str, values: np.ndarray) -> dict[str, float]:
     }
 
 
-def population_metrics(results: EpisodeResults) -> dict[str, float]:
+def population_metrics(results: EpisodeResults, action_dim: int = ACTION_DIM) -> dict[str, float]:
     """``train/...``: member-mean returns (augmented, raw, and the fitness the training rule
-    gives) and episode stats."""
+    gives) and episode stats (``action_dim``: the robot's actuators)."""
     means = results.member_means()
     return {
         **_stats("train/return", means["return"]),
@@ -39,32 +34,27 @@ def population_metrics(results: EpisodeResults) -> dict[str, float]:
         "train/episode_length_mean": float(results.lengths.mean()),
         "train/fall_fraction": float(results.fell.mean()),
         "train/failed_episodes": int(results.failed.sum()),
-        "train/action_abs_mean": action_abs_mean(results),
+        "train/action_abs_mean": action_abs_mean(results, action_dim),
     }
 
 
-def action_abs_mean(results: EpisodeResults) -> float:
+def action_abs_mean(results: EpisodeResults, action_dim: int = ACTION_DIM) -> float:
     """Mean ``|action|`` per motor and step (clipped to 1): what the motor cost charges."""
     steps = results.lengths.sum()
-    return float(results.effort.sum() / (steps * ACTION_DIM)) if steps else float("nan")
+    return float(results.effort.sum() / (steps * action_dim)) if steps else float("nan")
 
 
 def body_metrics(
     prefix: str, body: np.ndarray, spec: MorphologySpec, augmentation: Augmentation
 ) -> dict[str, float]:
-    """``body/<prefix>/...``: each evolvable size in physical units and the derived quantities."""
+    """``body/<prefix>/...``: each evolvable size in physical units and the derived quantities
+    of the robot (:attr:`morph_rl.robots.Robot.stats`: the walker's leg area, shorter leg and
+    asymmetry)."""
     full = spec.full_body(body)
     metrics = {f"body/{prefix}/{name}": float(v) for name, v in spec.as_dict(body).items()}
-    area = float(leg_area(full))
-    metrics.update(
-        {
-            f"body/{prefix}/leg_area": area,
-            f"body/{prefix}/leg_area_pct": 100.0 * area / STOCK_LEG_AREA,
-            f"body/{prefix}/shorter_leg_height": float(shorter_leg_height(full)),
-            f"body/{prefix}/asymmetry": float(asymmetry(full)),
-            f"body/{prefix}/factor": augmentation.factor(full),
-        }
-    )
+    for name, value in get_robot(spec.robot).stats(full).items():
+        metrics[f"body/{prefix}/{name}"] = float(value)
+    metrics[f"body/{prefix}/factor"] = augmentation.factor(full)
     return metrics
 
 
@@ -79,7 +69,9 @@ def evolution_speed(previous: np.ndarray | None, current: np.ndarray, spec: Morp
     return float(np.linalg.norm(spec.normalize(current) - spec.normalize(previous)))
 
 
-def eval_metrics(prefix: str, results: EpisodeResults) -> dict[str, float]:
+def eval_metrics(
+    prefix: str, results: EpisodeResults, action_dim: int = ACTION_DIM
+) -> dict[str, float]:
     """``eval/<prefix>/...``: mean and std over the evaluation episodes (one genome)."""
     out = {}
     for name, values in (("return", results.returns), ("raw_return", results.raw_returns)):
@@ -88,5 +80,5 @@ def eval_metrics(prefix: str, results: EpisodeResults) -> dict[str, float]:
         out[f"eval/{prefix}/{name}_std"] = float(np.std(v))
     out[f"eval/{prefix}/episode_length_mean"] = float(results.lengths.mean())
     out[f"eval/{prefix}/fall_fraction"] = float(results.fell.mean())
-    out[f"eval/{prefix}/action_abs_mean"] = action_abs_mean(results)
+    out[f"eval/{prefix}/action_abs_mean"] = action_abs_mean(results, action_dim)
     return out

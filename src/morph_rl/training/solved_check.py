@@ -1,5 +1,6 @@
-"""``stop_when_solved``: an evaluation at or above 300 stops a run only once a long check of
-the same genome, on episodes the evaluation has not seen, agrees."""
+"""``stop_when_solved``: an evaluation at or above the robot's solved score (the walker's 300)
+stops a run only once a long check of the same genome, on episodes the evaluation has not seen,
+agrees."""
 
 from __future__ import annotations
 
@@ -23,10 +24,12 @@ def check_solved(
     state: TrainState,
     episodes: int,
     eval_episodes: int,
+    threshold: float = SOLVED_RETURN,
 ) -> dict[str, float]:
-    """Whether this evaluation solved the task: its top genome scored >= 300 on the eval
-    seeds and then, over ``episodes`` episodes on the check seeds (:mod:`morph_rl.seeds`),
-    still >= 300 (without a check, ``episodes=0``, the eval decides).
+    """Whether this evaluation solved the task: its top genome scored >= ``threshold`` (the
+    robot's solved score, the walker's 300) on the eval seeds and then, over ``episodes``
+    episodes on the check seeds (:mod:`morph_rl.seeds`), still >= ``threshold`` (without a
+    check, ``episodes=0``, the eval decides).
 
     A genome that passes is recorded in ``state.solved`` and becomes ``best_eval``, so the
     run's final test (``python -m morph_rl.evaluate``, on test seeds neither the eval nor the
@@ -39,12 +42,13 @@ def check_solved(
         state: the run's state (``solved`` and ``best_eval`` are set on success).
         episodes: ``eval.solved_check_episodes``.
         eval_episodes: ``eval.episodes`` (recorded as the check's length without a check).
+        threshold: the raw return that counts as solved.
 
     Returns:
         The check's metrics (none when no genome reached 300).
     """
     finite = {name: score for name, score in scores.items() if math.isfinite(score)}
-    if not finite or max(finite.values()) < SOLVED_RETURN:
+    if not finite or max(finite.values()) < threshold:
         return {}
     name = max(finite, key=finite.get)
     genome = candidates[name]
@@ -66,7 +70,7 @@ def check_solved(
         finite[name],
         f"{score:.1f} over {episodes} episodes" if episodes else "no check",
     )
-    if score >= SOLVED_RETURN:
+    if score >= threshold:
         state.solved = {
             "generation": state.generation,
             "which": name,

@@ -1,0 +1,18 @@
+# @package _global_
+# MuJoCo Hopper-v5 with evolvable limbs (morph_rl.robots.hopper): the length and radius of the
+# thigh, leg and foot, each within +-50 % of stock. 11 observations, 3 actuators, 1000 steps,
+# solved at 3800 (gymnasium's reward threshold).
+#   python train.py robot=hopper                      (free limbs)
+#   python train.py robot=hopper morphology=fixed     (the stock body)
+#   python train.py robot=hopper augmentation=small   (small | tall; symmetric needs two legs)
+defaults:
+  - override /env: flat
+  - override /morphology: limbs
+robot:
+  name: hopper
+# the training fitness is the plain (augmented) return: a MuJoCo fall has no penalty to replace
+shaping:
+  fall_penalty: null
+  solved_bonus: 0.0
+media:
+  video_max_steps: 1000

@@ -1,0 +1,112 @@
+"""A TorchRL env that steps a population chunk of any registered robot's gymnasium envs (the
+MuJoCo robots) in lockstep, under the same transforms as the walker's
+(:class:`~morph_rl.envs.transforms.BodyParams`, :class:`~morph_rl.envs.transforms.AugmentReward`).
+
+Each slot owns one body-parameterized gymnasium env of the robot (the class its
+:class:`~morph_rl.robots.Terrain` names, without gymnasium's wrappers: the time limit is the
+population env's), reset with the slot's seed and body and stepped with its action; a step that
+terminates is a fall (a MuJoCo robot that turned unhealthy), unless the env says otherwise in
+``info["fell"]``. Slots, idle slots, seeds and members work as in the walker's env
+(:mod:`morph_rl.envs.population_base`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+
+from morph_rl.envs.population_base import PopulationEnvBase
+from morph_rl.envs.transforms import with_body_transforms
+from morph_rl.morphology import MorphologySpec
+from morph_rl.robots import get_robot
+from morph_rl.robots.base import load
+
+
+class PopulationGymEnv(PopulationEnvBase):
+    """``num_slots`` gymnasium envs of one robot as one batched TorchRL env.
+
+    Args:
+        num_slots: the batch size (episodes stepped together).
+        spec: the morphology spec of the bodies (it names the robot).
+        terrain: one of the robot's terrains (default: its only or first one).
+        max_episode_steps: time limit (``None``: the terrain's stock one).
+        render_mode: passed to the envs (``"rgb_array"`` for :meth:`render_slot`).
+        device: torch device of the tensordicts.
+
+    Inputs and outputs are those of :class:`~morph_rl.envs.population.PopulationWalkerEnv`:
+    ``"observation"`` is the stock env's observation as float32, ``"fell"`` a terminating step.
+    """
+
+    def __init__(
+        self,
+        num_slots: int,
+        spec: MorphologySpec,
+        terrain: str | None = None,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        robot = get_robot(spec.robot)
+        terrain = terrain or next(iter(robot.terrains))
+        limit = robot.episode_limit(terrain, max_episode_steps)
+        super().__init__(num_slots, spec, robot.obs_dim, robot.action_dim, limit, device)
+        self.robot, self.terrain = robot, terrain
+        entry = robot.terrain(terrain)
+        make = load(entry.entry_point)
+        self.envs = [
+            make(render_mode=render_mode, spec=spec, **entry.kwargs) for _ in range(num_slots)
+        ]
+
+    def _reset_slot(self, slot: int, seed: int, options: dict | None) -> None:
+        self._obs[slot], _ = self.envs[slot].reset(seed=seed, options=options)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        n = self.batch_size[0]
+        actions = tensordict.get("action").numpy()
+        reward = np.zeros(n, dtype=np.float32)
+        terminated = ~self._active
+        fell = np.zeros(n, dtype=bool)
+        active = np.flatnonzero(self._active)
+        envs, obs = self.envs, self._obs
+        for slot in active.tolist():
+            obs[slot], reward[slot], term, _, info = envs[slot].step(actions[slot])
+            if term:
+                terminated[slot] = True
+                fell[slot] = info.get("fell", True)
+        return self._step_output(active, reward, terminated, fell)
+
+    @property
+    def render_fps(self) -> int:
+        """Frames per second of real time (gymnasium's ``render_fps``: 1 / the env's dt)."""
+        return int(self.envs[0].metadata.get("render_fps", 50))
+
+    def render_slot(self, slot: int = 0) -> np.ndarray:
+        """An ``rgb_array`` frame of one slot (envs must be built with that render mode)."""
+        return self.envs[slot].render()
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        for env in self.envs:
+            env.close()
+        super().close(raise_if_closed=raise_if_closed)
+
+
+def make_gym_population_env(
+    num_slots: int,
+    *,
+    spec: MorphologySpec,
+    terrain: str | None = None,
+    augmentation=None,
+    append_body_to_observation: bool = False,
+    max_episode_steps: int | None = None,
+    render_mode: str | None = None,
+):
+    """:class:`PopulationGymEnv` with :class:`BodyParams` and :class:`AugmentReward` on top (the
+    arguments of :func:`morph_rl.envs.population.make_population_env`; the robot is
+    ``spec.robot``)."""
+    base = PopulationGymEnv(
+        num_slots, spec, terrain, max_episode_steps=max_episode_steps, render_mode=render_mode
+    )
+    return with_body_transforms(
+        base, spec, augmentation, append_body_to_observation, base.robot.fall_is_penalty
+    )

@@ -1,0 +1,156 @@
+"""gymnasium's MuJoCo Hopper-v5 and Walker2d-v5 with an evolvable body: this is where a body
+becomes a MuJoCo model.
+
+:class:`EvolvableMujocoEnv` subclasses a gymnasium MuJoCo env and, at every reset with a body,
+swaps in the model of that body: the robot's ``edit_model`` (:mod:`morph_rl.robots`) edits a copy
+of the stock model's ``mujoco.MjSpec`` and MuJoCo compiles it, masses and inertias derived from
+the new geoms as for any XML. Compiled models are cached per process (a body that comes back,
+an evaluation's episodes of one genome, costs nothing), and the env keeps its ``MjData``: every
+body of a robot has the same structure, and ``mj_resetData`` at each reset rewrites the whole
+state from the new model. The healthy height range (termination) scales with the body's
+starting height. Everything else is the stock env's: its seeding (the reset noise from
+``np_random``), ``step()``, reward, termination and rendering.
+
+With the original body the env runs the stock model compiled from gymnasium's XML, untouched: it
+*is* the stock env, step for step (tested against ``gymnasium.make("Hopper-v5")`` over whole
+episodes); the edited spec of the original body compiles to the same model, array for array
+(tested too).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+# headless rendering (videos): EGL where a GPU or Mesa's EGL is there; set before mujoco loads
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+from gymnasium.envs.mujoco.hopper_v5 import HopperEnv  # noqa: E402
+from gymnasium.envs.mujoco.walker2d_v5 import Walker2dEnv  # noqa: E402
+
+from morph_rl.morphology import MorphologySpec  # noqa: E402
+from morph_rl.robots import get_robot  # noqa: E402
+
+#: Compiled models kept per process: ``(robot, xml, body) -> (model, height ratio)``.
+MODEL_CACHE_SIZE = 256
+_MODELS: OrderedDict[tuple, tuple[mujoco.MjModel, float]] = OrderedDict()
+_SPECS: dict[str, mujoco.MjSpec] = {}
+
+
+def compile_body(robot: str, xml_file: str, body: Mapping[str, float]) -> tuple[Any, float]:
+    """The MuJoCo model of a full ``body`` of ``robot`` (edited from ``xml_file``'s spec) and
+    the ratio of its starting height to the stock one, cached.
+
+    Raises:
+        ValueError: MuJoCo cannot compile that body (the message names it).
+    """
+    key = (robot, xml_file, tuple(float(v) for v in body.values()))
+    hit = _MODELS.get(key)
+    if hit is not None:
+        _MODELS.move_to_end(key)
+        return hit
+    if xml_file not in _SPECS:
+        _SPECS[xml_file] = mujoco.MjSpec.from_file(xml_file)
+    spec = _SPECS[xml_file].copy()
+    ratio = get_robot(robot).edit_model(spec, body)
+    try:
+        model = spec.compile()
+    except Exception as err:  # mujoco raises ValueError (or its FatalError) naming the element
+        raise ValueError(f"robot {robot!r}: the body {dict(body)} cannot be built: {err}") from err
+    _MODELS[key] = (model, ratio)
+    if len(_MODELS) > MODEL_CACHE_SIZE:
+        _MODELS.popitem(last=False)
+    return model, ratio
+
+
+class EvolvableMujocoEnv:
+    """Mixin over a gymnasium MuJoCo env class: the model is rebuilt from a body at reset.
+
+    Args:
+        render_mode: as gymnasium's (``"rgb_array"`` for headless frames).
+        spec: the morphology spec that names and bounds the body's parameters (default: the
+            robot's default morphology).
+        body: the default body, in the spec's physical units (array in spec order, or a mapping
+            of names); ``None`` is the spec's original body.
+        **kwargs: the gymnasium env's own arguments.
+
+    ``reset(options={"body": ...})`` builds that body for the episode (and only that episode); a
+    reset without it builds the default body. ``info["body"]`` holds the episode's body.
+    """
+
+    robot_name: str = ""
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        spec: MorphologySpec | None = None,
+        body: np.ndarray | Mapping[str, float] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(render_mode=render_mode, **kwargs)
+        self.robot = get_robot(self.robot_name)
+        self.morphology = spec if spec is not None else self.robot.spec()
+        if self.morphology.robot != self.robot.name:
+            raise ValueError(
+                f"morphology {self.morphology.name!r} is robot {self.morphology.robot!r}'s, "
+                f"not {self.robot.name!r}'s"
+            )
+        self.default_body = (
+            self.morphology.original if body is None else self.morphology.validate(body)
+        )
+        self.body = self.default_body.copy()
+        self._stock = (self.model, self._healthy_z_range)
+        self._stock_key = self._key(self.morphology.full_body())
+        self._built = self._stock_key
+
+    @staticmethod
+    def _key(full: Mapping[str, float]) -> tuple[float, ...]:
+        return tuple(float(v) for v in full.values())
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        body = (options or {}).get("body")
+        self.body = self.default_body.copy() if body is None else self.morphology.validate(body)
+        self._build(self.morphology.full_body(self.body))
+        obs, info = super().reset(seed=seed, options=options)
+        info["body"] = self.body.copy()
+        return obs, info
+
+    def _build(self, full: Mapping[str, float]) -> None:
+        """Swap in the model of ``full`` (the stock model itself for the original body)."""
+        key = self._key(full)
+        if key == self._built:
+            return
+        stock_model, stock_range = self._stock
+        if key == self._stock_key:
+            model, ratio = stock_model, 1.0
+        else:
+            model, ratio = compile_body(self.robot.name, self.fullpath, full)
+        self.model = model
+        self.init_qpos = model.qpos0.ravel().copy()
+        self.init_qvel = np.zeros(model.nv)
+        # multiplying by 1.0 keeps the stock range exactly
+        self._healthy_z_range = tuple(z * ratio for z in stock_range)
+        renderer = self.mujoco_renderer
+        if renderer is not None:
+            renderer.close()
+            renderer._viewers, renderer.viewer = {}, None
+            renderer.model = model
+        self._built = key
+
+
+class EvolvableHopper(EvolvableMujocoEnv, HopperEnv):
+    """gymnasium's ``Hopper-v5`` with evolvable thigh, leg and foot (:mod:`morph_rl.robots.hopper`)."""
+
+    robot_name = "hopper"
+
+
+class EvolvableWalker2d(EvolvableMujocoEnv, Walker2dEnv):
+    """gymnasium's ``Walker2d-v5`` with each leg's thigh, leg and foot evolvable
+    (:mod:`morph_rl.robots.walker2d`)."""
+
+    robot_name = "walker2d"

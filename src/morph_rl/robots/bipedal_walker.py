@@ -1,0 +1,242 @@
+"""The BipedalWalker (gymnasium's Box2D ``BipedalWalker-v3``, normal and hardcore terrain): its
+registry entry, its body statistics and how to draw one of its bodies.
+
+The body quantities, the morphology specs (``legs``, ``legs_hull_density``, ``fixed``) and the
+leg statistics are :mod:`morph_rl.morphology`'s; the population env with its batched lidar is
+:mod:`morph_rl.envs.population`; the task constants are :mod:`morph_rl.task`'s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from morph_rl.morphology import (
+    FIXED,
+    LEG_NAMES,
+    LEGS,
+    LEGS_HULL_DENSITY,
+    STOCK_LEG_AREA,
+    UNITS,
+    WALKER_DEFAULTS,
+    asymmetry,
+    leg_area,
+    shorter_leg_height,
+)
+from morph_rl.robots.base import BodyStat, Robot, Terrain, register_robot
+from morph_rl.robots.drawing import DEFAULT_COLOR, hide_axes, lighten
+from morph_rl.task import ACTION_DIM, ENV_IDS, MAX_EPISODE_STEPS, OBS_DIM, SOLVED_RETURN, FitnessRule
+
+# gymnasium's BipedalWalker hull polygon and hip anchor, in px (HULL_POLY, LEG_DOWN * SCALE)
+HULL_POLY_PX = ((-30.0, 9.0), (6.0, 9.0), (34.0, 1.0), (34.0, -8.0), (-30.0, -8.0))
+HIP_Y_PX = -8.0
+
+
+def walker_stats(body: Mapping[str, Any]) -> dict[str, Any]:
+    """Leg area (px² and % of stock), the shorter leg's height (px) and the asymmetry
+    ``||(v_l - v_r) / v_l||`` of a full walker body."""
+    area = leg_area(body)
+    return {
+        "leg_area": area,
+        "leg_area_pct": 100.0 * area / STOCK_LEG_AREA,
+        "shorter_leg_height": shorter_leg_height(body),
+        "asymmetry": asymmetry(body),
+    }
+
+
+# -- drawing one body -------------------------------------------------------------------------------------
+def _full_body(body: Mapping[str, float]) -> dict[str, float]:
+    full = dict(WALKER_DEFAULTS)
+    for name, value in body.items():
+        if name in WALKER_DEFAULTS and value is not None and math.isfinite(float(value)):
+            full[name] = float(value)
+    return full
+
+
+def _leg_layout(full: Mapping[str, float], gap: float) -> dict[str, float]:
+    """x centre of each leg: leg1 (rear) left of the hip, leg2 right, ``gap`` px apart (and
+    apart from the stock outline drawn at the same centre)."""
+    half = {
+        leg: max(
+            full[f"{leg}_top_w"], full[f"{leg}_bottom_w"],
+            WALKER_DEFAULTS[f"{leg}_top_w"], WALKER_DEFAULTS[f"{leg}_bottom_w"],
+        ) / 2
+        for leg in LEG_NAMES
+    }  # fmt: skip
+    return {"leg1": -(half["leg1"] + gap / 2), "leg2": half["leg2"] + gap / 2}
+
+
+def body_extent(body: Mapping[str, float], gap: float = 3.0) -> tuple[float, float, float, float]:
+    """``(xmin, xmax, ymin, ymax)`` in px of a body as :func:`draw_body` draws it (stock
+    reference included), so several panels can share limits and stay to the same scale."""
+    full = _full_body(body)
+    layout = _leg_layout(full, gap)
+    xs, ys = [], []
+    for sizes in (full, WALKER_DEFAULTS):  # the body and the stock outline at the same centres
+        s = sizes["hull_scale"]
+        xs += [x * s for x, _ in HULL_POLY_PX]
+        ys += [y * s for _, y in HULL_POLY_PX]
+        for leg, cx in layout.items():
+            w = max(sizes[f"{leg}_top_w"], sizes[f"{leg}_bottom_w"])
+            xs += [cx - w / 2, cx + w / 2]
+            ys.append(HIP_Y_PX * s - sizes[f"{leg}_top_h"] - sizes[f"{leg}_bottom_h"])
+    return min(xs), max(xs), min(ys), max(ys)
+
+
+def draw_body(
+    ax: Any,
+    body: Mapping[str, float],
+    title: str | None = None,
+    *,
+    color: str = DEFAULT_COLOR,
+    show_stock: bool = True,
+    label_sizes: bool = True,
+    annotate: bool = True,
+    gap: float = 3.0,
+    set_limits: bool = True,
+) -> Any:
+    """Draw one walker body to scale (Box2D px, equal aspect) on ``ax``.
+
+    The hull is the stock polygon (scaled by ``hull_scale`` if the body has one); each leg hangs
+    from the hip below it as two rectangles (upper segment, then lower segment below the knee),
+    leg1 (the rear leg) left of leg2. The real walker has both hips on one point; here they are
+    ``gap`` px apart so both legs show.
+
+    Args:
+        ax: the axes to draw on.
+        body: sizes by name (``leg1_top_w``, ...) in px; missing names take the stock value.
+        title: axes title.
+        color: the legs' colour (leg2 a lighter shade of it).
+        show_stock: outline the stock legs, dashed, for reference.
+        label_sizes: write ``w×h`` beside each segment (leg1's on the left, leg2's on the right).
+        annotate: write leg area (% of stock), the shorter leg's height and the asymmetry below.
+        gap: px between the two legs.
+        set_limits: fit the axes limits to the body (turn off to share limits across panels).
+
+    Returns:
+        ``ax``.
+    """
+    from matplotlib import patches
+
+    full = _full_body(body)
+    scale = full["hull_scale"]
+    hull = [(x * scale, y * scale) for x, y in HULL_POLY_PX]
+    ax.add_patch(
+        patches.Polygon(hull, closed=True, facecolor="#7f33e5", alpha=0.25, edgecolor="#4c4c7f")
+    )
+    hip_y = HIP_Y_PX * scale
+    layout = _leg_layout(full, gap)
+    for leg, cx in layout.items():
+        face = color if leg == "leg1" else lighten(color, 0.45)
+        y = hip_y
+        stock_y = HIP_Y_PX
+        for segment in ("top", "bottom"):
+            w, h = full[f"{leg}_{segment}_w"], full[f"{leg}_{segment}_h"]
+            if show_stock:
+                sw, sh = (
+                    WALKER_DEFAULTS[f"{leg}_{segment}_w"],
+                    WALKER_DEFAULTS[f"{leg}_{segment}_h"],
+                )
+                ax.add_patch(
+                    patches.Rectangle(
+                        (cx - sw / 2, stock_y - sh),
+                        sw,
+                        sh,
+                        fill=False,
+                        edgecolor="#888888",
+                        linestyle="--",
+                        linewidth=0.7,
+                        zorder=3,
+                        gid=f"stock_{leg}_{segment}",
+                    )
+                )
+                stock_y -= sh
+            ax.add_patch(
+                patches.Rectangle(
+                    (cx - w / 2, y - h),
+                    w,
+                    h,
+                    facecolor=face,
+                    edgecolor="black",
+                    linewidth=0.6,
+                    zorder=2,
+                    gid=f"{leg}_{segment}",
+                )
+            )
+            if label_sizes:
+                left = leg == "leg1"
+                half = max(w, WALKER_DEFAULTS[f"{leg}_{segment}_w"] if show_stock else 0) / 2
+                ax.text(
+                    cx - half - 1.5 if left else cx + half + 1.5,
+                    y - h / 2,
+                    f"{w:.1f}×{h:.1f}",
+                    ha="right" if left else "left",
+                    va="center",
+                    fontsize=6,
+                )
+            y -= h
+        ax.text(cx, y - 2, leg[-1], ha="center", va="top", fontsize=6, color="#444444")
+    xmin, xmax, ymin, ymax = body_extent(full, gap)
+    ground = min(hip_y - full[f"{leg}_top_h"] - full[f"{leg}_bottom_h"] for leg in LEG_NAMES)
+    ax.axhline(ground, color="#aaaaaa", linewidth=0.8, zorder=0)
+    ax.set_aspect("equal")
+    if set_limits:
+        ax.set_xlim(xmin - 40, xmax + 40)
+        ax.set_ylim(ymin - 12, ymax + 6)
+    hide_axes(ax)
+    if title:
+        ax.set_title(title, fontsize=9)
+    if annotate:
+        ax.set_xlabel(
+            f"leg area {100 * float(leg_area(full)) / STOCK_LEG_AREA:.0f} % · "
+            f"shorter leg {float(shorter_leg_height(full)):.0f} px\n"
+            f"asymmetry {float(asymmetry(full)):.2f}",
+            fontsize=7,
+        )
+    return ax
+
+
+BIPEDAL_WALKER = register_robot(
+    Robot(
+        name="bipedal_walker",
+        title="BipedalWalker",
+        quantities=WALKER_DEFAULTS,
+        units=UNITS,
+        specs=(LEGS, LEGS_HULL_DENSITY, FIXED),
+        default_morphology="legs",
+        terrains={
+            terrain: Terrain(
+                env_id=ENV_IDS[terrain],
+                entry_point="morph_rl.envs.walker:EvolvableBipedalWalker",
+                max_episode_steps=MAX_EPISODE_STEPS[terrain],
+                kwargs={"hardcore": terrain == "hardcore"},
+                stock_id="BipedalWalkerHardcore-v3" if terrain == "hardcore" else "BipedalWalker-v3",
+            )
+            for terrain in ENV_IDS
+        },
+        obs_dim=OBS_DIM,
+        action_dim=ACTION_DIM,
+        solved_return=SOLVED_RETURN,
+        fitness_rule=FitnessRule(),
+        fall_is_penalty=True,
+        stats=walker_stats,
+        stat_labels=(
+            BodyStat("leg_area_pct", "leg area (% of stock)"),
+            BodyStat("leg_area", "leg area (px²)"),
+            BodyStat("shorter_leg_height", "shorter leg height (px)"),
+            BodyStat("asymmetry", "asymmetry ‖(v_l − v_r)/v_l‖", ".2f"),
+        ),
+        augmentation_stats={
+            "symmetric": "asymmetry",
+            "small": "leg_area",
+            "tall": "shorter_leg_height",
+        },
+        return_levels=(0.0, 100.0, 200.0),
+        population_env="morph_rl.envs.population:make_population_env",
+        draw_body=draw_body,
+        body_extent=body_extent,
+        draw_margins=(40.0, 40.0, 12.0, 6.0),
+        scale_bar=(20.0, "px"),
+    )
+)

@@ -1,0 +1,123 @@
+"""gymnasium's MuJoCo ``Walker2d-v5`` with evolvable limbs: the length and radius of the thigh,
+leg and foot of each leg separately (12 sizes, each within ±50 % of stock;
+:mod:`morph_rl.robots.planar_legs` builds the model).
+
+Two legs, so ``symmetric`` compares them (``||(v_l - v_r) / v_l||`` over the 6 sizes, left
+against right, as the walker's); ``small`` reads the limbs' volume and ``tall`` the shorter
+leg's height (hip to sole standing straight, stock 1.01 m). gymnasium registers no reward
+threshold for Walker2d-v5: it has no solved score (``stop_when_solved`` is refused).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from morph_rl.morphology import MorphologySpec
+from morph_rl.robots.base import BodyStat, Robot, Terrain, register_robot
+from morph_rl.robots.planar_legs import Leg, PlanarLegs
+from morph_rl.task import RETURN_AS_FITNESS
+
+#: gymnasium's walker2d_v5.xml: both legs the same, the thigh 0.45 m long and 0.05 m thick
+#: (radius), the leg 0.5 and 0.04, the foot 0.2 and 0.06, the ankle above the foot's heel.
+PLAN = PlanarLegs(
+    legs=(
+        Leg("right_", ("thigh", "leg", "foot")),
+        Leg("left_", ("thigh_left", "leg_left", "foot_left")),
+    ),
+    stock={
+        "thigh_length": 0.45,
+        "thigh_radius": 0.05,
+        "leg_length": 0.5,
+        "leg_radius": 0.04,
+        "foot_length": 0.2,
+        "foot_radius": 0.06,
+    },
+    heel=0.0,
+)
+QUANTITIES = PLAN.quantities
+STOCK_LIMB_VOLUME = float(PLAN.limb_volume(QUANTITIES))
+
+
+def walker2d_stats(body: Mapping[str, Any]) -> dict[str, Any]:
+    """Limb volume (litres, and % of stock), the shorter leg's height (m) and the asymmetry of
+    a full Walker2d body."""
+    volume = PLAN.limb_volume(body)
+    right, left = PLAN.leg_heights(body)
+    return {
+        "limb_volume": volume,
+        "limb_volume_pct": 100.0 * volume / STOCK_LIMB_VOLUME,
+        "shorter_leg_height": np.minimum(right, left),
+        "asymmetry": PLAN.asymmetry(body),
+    }
+
+
+def _full(body):
+    return {**QUANTITIES, **{k: v for k, v in body.items() if k in QUANTITIES}}
+
+
+def draw_body(ax, body, title=None, **kwargs):
+    """One Walker2d body to scale (m), the right leg left of the left one: see
+    :meth:`PlanarLegs.draw`."""
+    full = _full(body)
+    stats = walker2d_stats(full)
+    annotation = (
+        f"limb volume {float(stats['limb_volume_pct']):.0f} % · "
+        f"shorter leg {float(stats['shorter_leg_height']):.2f} m",
+        f"asymmetry {float(stats['asymmetry']):.2f}",
+    )
+    return PLAN.draw(ax, full, title, annotation=annotation, **kwargs)
+
+
+def body_extent(body):
+    return PLAN.extent(_full(body))
+
+
+WALKER2D = register_robot(
+    Robot(
+        name="walker2d",
+        title="Walker2d (MuJoCo)",
+        quantities=QUANTITIES,
+        units=dict.fromkeys(QUANTITIES, "m"),
+        specs=(
+            PLAN.spec("limbs", robot="walker2d"),
+            MorphologySpec("fixed", (), robot="walker2d"),
+        ),
+        default_morphology="limbs",
+        terrains={
+            "flat": Terrain(
+                env_id="morph_rl/EvolvableWalker2d-v5",
+                entry_point="morph_rl.envs.mujoco_bodies:EvolvableWalker2d",
+                max_episode_steps=1000,
+                stock_id="Walker2d-v5",
+            )
+        },
+        obs_dim=17,
+        action_dim=6,
+        solved_return=None,
+        fitness_rule=RETURN_AS_FITNESS,
+        fall_is_penalty=False,
+        stats=walker2d_stats,
+        stat_labels=(
+            BodyStat("limb_volume_pct", "limb volume (% of stock)"),
+            BodyStat("limb_volume", "limb volume (L; kg at 1000 kg/m³)", ".2f"),
+            BodyStat("shorter_leg_height", "shorter leg height (m)", ".3f"),
+            BodyStat("asymmetry", "asymmetry ‖(v_l − v_r)/v_l‖", ".2f"),
+        ),
+        augmentation_stats={
+            "symmetric": "asymmetry",
+            "small": "limb_volume",
+            "tall": "shorter_leg_height",
+        },
+        return_levels=(1000.0, 2000.0, 3000.0),
+        population_env="morph_rl.envs.gym_population:make_gym_population_env",
+        draw_body=draw_body,
+        body_extent=body_extent,
+        draw_margins=(0.45, 0.45, 0.08, 0.05),
+        scale_bar=(0.2, "m"),
+        video_mode="mujoco",
+        edit_model=PLAN.edit_model_spec,
+    )
+)
