@@ -236,18 +236,23 @@ class MorphologySpec:
         if self.dim == 0:
             return body  # a fixed body (no parameters): nothing to check
         flat = body.reshape(-1, self.dim)
-        for j, p in enumerate(self.parameters):
-            column = flat[:, j]
-            if not np.all(np.isfinite(column)):
-                raise ValueError(f"body parameter {p.name!r} is not finite: {column.tolist()}")
-            # a relative tolerance absorbs float32 round trips through tensordicts
-            tol = 1e-5 * max(abs(p.low), abs(p.high))
-            bad = (column < p.low - tol) | (column > p.high + tol)
-            if np.any(bad):
-                raise ValueError(
-                    f"body parameter {p.name!r}={column[bad][0]:g} outside its bounds "
-                    f"[{p.low:g}, {p.high:g}]"
-                )
+        low, high = self.low, self.high
+        # a relative tolerance absorbs float32 round trips through tensordicts
+        tol = 1e-5 * np.maximum(np.abs(low), np.abs(high))
+        with np.errstate(invalid="ignore"):
+            fine = np.isfinite(flat) & (flat >= low - tol) & (flat <= high + tol)
+        if not fine.all():
+            # name the first bad parameter (in spec order): one check at a time, as stated
+            for j, p in enumerate(self.parameters):
+                column = flat[:, j]
+                if not np.all(np.isfinite(column)):
+                    raise ValueError(f"body parameter {p.name!r} is not finite: {column.tolist()}")
+                bad = (column < p.low - tol[j]) | (column > p.high + tol[j])
+                if np.any(bad):
+                    raise ValueError(
+                        f"body parameter {p.name!r}={column[bad][0]:g} outside its bounds "
+                        f"[{p.low:g}, {p.high:g}]"
+                    )
         return np.clip(body, self.low, self.high)
 
     def from_dict(self, values: Mapping[str, float]) -> np.ndarray:
@@ -285,6 +290,21 @@ class MorphologySpec:
 
 def _relative_spec(name: str, names: Iterable[str], fraction: float = 0.75) -> MorphologySpec:
     return MorphologySpec(name, tuple(BodyParameter.relative(n, fraction) for n in names))
+
+
+def relative_spec(
+    name: str, quantities: Mapping[str, float], fraction: float, robot: str
+) -> MorphologySpec:
+    """A spec of ``robot`` evolving every one of ``quantities`` (name -> stock value) within
+    ``fraction`` of its stock value either way; a robot not registered yet gets ``quantities``
+    as its body quantities (a robot module builds its specs before it registers)."""
+    if robot not in _QUANTITIES:
+        register_body_quantities(robot, quantities)
+    return MorphologySpec(
+        name,
+        tuple(BodyParameter.relative(n, fraction, v, robot) for n, v in quantities.items()),
+        robot=robot,
+    )
 
 
 #: The reference: the width and height of the 4 leg segments, each within ±75 % of stock.

@@ -4,7 +4,8 @@ MuJoCo robots) in lockstep, under the same transforms as the walker's
 
 Each slot owns one body-parameterized gymnasium env of the robot (the class its
 :class:`~morph_rl.robots.Terrain` names, without gymnasium's wrappers: the time limit is the
-population env's), reset with the slot's seed and body and stepped with its action; a step that
+population env's), reset with the slot's seed and body and stepped with its action (through the
+env's ``physics_step``, the stock step without its overhead, where it has one); a step that
 terminates is a fall (a MuJoCo robot that turned unhealthy), unless the env says otherwise in
 ``info["fell"]``. Slots, idle slots, seeds and members work as in the walker's env
 (:mod:`morph_rl.envs.population_base`).
@@ -57,6 +58,7 @@ class PopulationGymEnv(PopulationEnvBase):
         self.envs = [
             make(render_mode=render_mode, spec=spec, **entry.kwargs) for _ in range(num_slots)
         ]
+        self._steppers = [_stepper(env) for env in self.envs]
 
     def _reset_slot(self, slot: int, seed: int, options: dict | None) -> None:
         self._obs[slot], _ = self.envs[slot].reset(seed=seed, options=options)
@@ -68,12 +70,12 @@ class PopulationGymEnv(PopulationEnvBase):
         terminated = ~self._active
         fell = np.zeros(n, dtype=bool)
         active = np.flatnonzero(self._active)
-        envs, obs = self.envs, self._obs
+        obs = self._obs
         for slot in active.tolist():
-            obs[slot], reward[slot], term, _, info = envs[slot].step(actions[slot])
+            obs[slot], reward[slot], term, fall = self._steppers[slot](actions[slot])
             if term:
                 terminated[slot] = True
-                fell[slot] = info.get("fell", True)
+                fell[slot] = fall
         return self._step_output(active, reward, terminated, fell)
 
     @property
@@ -89,6 +91,27 @@ class PopulationGymEnv(PopulationEnvBase):
         for env in self.envs:
             env.close()
         super().close(raise_if_closed=raise_if_closed)
+
+
+def _stepper(env):
+    """``action -> (observation, reward, terminated, fell)`` of one env: its ``physics_step``
+    (the stock step without its overhead, :class:`~morph_rl.envs.mujoco_bodies.EvolvableMujocoEnv`)
+    where it has one, else its ``step`` (a terminating step is a fall unless ``info["fell"]``
+    says otherwise)."""
+    physics_step = getattr(env, "physics_step", None)
+    if physics_step is not None:
+
+        def step(action):
+            obs, reward, terminated = physics_step(action)
+            return obs, reward, terminated, terminated
+
+        return step
+
+    def step(action):
+        obs, reward, terminated, _, info = env.step(action)
+        return obs, reward, terminated, terminated and info.get("fell", True)
+
+    return step
 
 
 def make_gym_population_env(

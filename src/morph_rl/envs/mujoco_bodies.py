@@ -120,6 +120,25 @@ class EvolvableMujocoEnv:
         info["body"] = self.body.copy()
         return obs, info
 
+    def physics_step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """The stock ``step`` without its info dict and its second health check:
+        ``(observation, reward, terminated)``.
+
+        gymnasium's Hopper and Walker2d step computes ``is_healthy`` twice (for the reward and
+        for the termination) and builds an info dict; here it runs once and there is none.
+        Every value and every operation of the reward is the stock one, in its order, so the
+        trajectory is the stock one bit for bit (tested over whole episodes). The population
+        env steps its slots with this.
+        """
+        x_before = self.data.qpos[0]
+        self._step_mujoco_simulation(action, self.frame_skip)
+        x_velocity = (self.data.qpos[0] - x_before) / self.dt
+        observation = self._get_obs()
+        healthy = self.is_healthy
+        forward_reward = self._forward_reward_weight * x_velocity
+        reward = forward_reward + healthy * self._healthy_reward - self.control_cost(action)
+        return observation, reward, (not healthy) and self._terminate_when_unhealthy
+
     def _build(self, full: Mapping[str, float]) -> None:
         """Swap in the model of ``full`` (the stock model itself for the original body)."""
         key = self._key(full)

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from morph_rl.morphology import BodyParameter, MorphologySpec, register_body_quantities
+from morph_rl.morphology import MorphologySpec, relative_spec
 from morph_rl.robots.drawing import DEFAULT_COLOR, capsule_outline, hide_axes, lighten
 
 SEGMENTS = ("thigh", "leg", "foot")
@@ -92,17 +92,8 @@ class PlanarLegs:
         return {leg.quantity(s, d): self.stock[f"{s}_{d}"] for leg in self.legs for s in SEGMENTS for d in DIMENSIONS}
 
     def spec(self, name: str, robot: str, fraction: float = DEFAULT_FRACTION) -> MorphologySpec:
-        """Every limb size within ``fraction`` of its stock value either way (declares the
-        robot's body quantities first)."""
-        register_body_quantities(robot, self.quantities, dict.fromkeys(self.quantities, "m"))
-        return MorphologySpec(
-            name,
-            tuple(
-                BodyParameter.relative(n, fraction, original, robot=robot)
-                for n, original in self.quantities.items()
-            ),
-            robot=robot,
-        )
+        """Every limb size within ``fraction`` of its stock value either way."""
+        return relative_spec(name, self.quantities, fraction, robot)
 
     # -- statistics ---------------------------------------------------------------------------------
     def leg_volume(self, body: Mapping[str, Any], leg: Leg) -> Any:
