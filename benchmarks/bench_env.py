@@ -47,7 +47,7 @@ from common import (
     plain_episodes,
     plain_loop,
     population_parser,
-    ratio_rounds,
+    rounds_table,
     sample_population,
 )
 from gymnasium.envs.box2d.bipedal_walker import BipedalWalker
@@ -120,17 +120,8 @@ def run_env_benchmark(
         },
     }
     results = [{name: run() for name, run in paths.items()} for _ in range(rounds)]
-    table = {}
-    for name in paths:
-        sps = [r[name][0] / r[name][1] for r in results]
-        table[name] = {
-            "steps": results[0][name][0],
-            "steps_per_second": float(np.median(sps)),
-            "steps_per_second_rounds": sps,
-            "vs_plain": ratio_rounds(results, name, "plain"),
-            "vs_ceiling": ratio_rounds(results, name, "ceiling"),
-            "vs_stock_step_ceiling": ratio_rounds(results, name, "ceiling/stock-step"),
-        }
+    against = {"vs_plain": "plain", "vs_ceiling": "ceiling"}
+    table = rounds_table(results, against | {"vs_stock_step_ceiling": "ceiling/stock-step"})
     return {
         "members": members,
         "seed": seed,

@@ -41,12 +41,18 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch
-from common import exact_policy, format_ratio, machine_info, markdown_table, ratio_rounds, sample_population
+from bench_env import pin_to_one_core, torchrl_path
+from common import (
+    format_ratio,
+    machine_info,
+    markdown_table,
+    plain_episodes,
+    rounds_table,
+    sample_population,
+)
 
-from morph_rl.evaluation.rollout import RETURN_AS_FITNESS, RolloutSpec, evaluate_genomes
 from morph_rl.genome import GenomeLayout
-from morph_rl.policy import MLPSpec, NumpyMLP
+from morph_rl.policy import MLPSpec
 from morph_rl.robots import get_robot
 
 SLOTS = (16, 64, 128)
@@ -62,28 +68,15 @@ def population(layout: GenomeLayout, kind: str, members: int, seed: int):
 
 
 def plain_loop(robot, layout: GenomeLayout, genomes, seeds, policy: str = "numpy", record=False):
-    """The stock env and one MLP per member, episode after episode: ``(steps, seconds)`` (and
-    with ``record=True`` every episode's actions)."""
-    env = gym.make(robot.terrain(next(iter(robot.terrains))).stock_id)
-    weights = layout.split(torch.as_tensor(genomes))[0].numpy()
-    make = exact_policy if policy == "exact" else NumpyMLP
-    policies = [make(layout.policy, w) for w in weights]
-    steps, actions = 0, []
-    start = time.perf_counter()
-    for act, seed in zip(policies, seeds[:, 0], strict=True):
-        obs, _ = env.reset(seed=int(seed))
-        done, episode = False, []
-        while not done:
-            action = act(obs)
-            if record:
-                episode.append(action)
-            obs, _, terminated, truncated, _ = env.step(action)
-            done = terminated or truncated
-            steps += 1
-        actions.append(episode)
-    elapsed = time.perf_counter() - start
-    env.close()
-    return (steps, elapsed, actions) if record else (steps, elapsed)
+    """The stock env (with gymnasium's wrappers) and one MLP per member, episode after episode
+    (:func:`common.plain_episodes`): ``(steps, seconds)``, and with ``record=True`` every
+    episode's actions."""
+    stock_id = robot.terrain(next(iter(robot.terrains))).stock_id
+    out = plain_episodes(
+        layout, genomes, seeds, policy=policy, record=record, fresh_world=False, env_id=stock_id
+    )
+    steps = int(out.lengths.sum())
+    return (steps, out.seconds, out.actions) if record else (steps, out.seconds)
 
 
 def replay(robot, episodes, seeds) -> tuple[int, float]:
@@ -96,16 +89,6 @@ def replay(robot, episodes, seeds) -> tuple[int, float]:
             env.step(action)
         steps += len(actions)
     return steps, time.perf_counter() - start
-
-
-def torchrl_path(layout, genomes, seeds, slots) -> tuple[int, float]:
-    config = RolloutSpec(layout, num_slots=slots, fitness_rule=RETURN_AS_FITNESS)
-    env = config.make_env()
-    start = time.perf_counter()
-    results = evaluate_genomes(config, genomes, seeds, env=env)
-    elapsed = time.perf_counter() - start
-    env.close()
-    return int(results.lengths.sum()), elapsed
 
 
 def run_mujoco_benchmark(
@@ -145,16 +128,7 @@ def run_mujoco_benchmark(
         }
         results = [{name: run() for name, run in paths.items()} for _ in range(rounds)]
         lengths = np.array([len(e) for e in episodes])
-        table = {}
-        for name in paths:
-            sps = [r[name][0] / r[name][1] for r in results]
-            table[name] = {
-                "steps": results[0][name][0],
-                "steps_per_second": float(np.median(sps)),
-                "steps_per_second_rounds": sps,
-                "vs_plain": ratio_rounds(results, name, "plain"),
-                "vs_ceiling": ratio_rounds(results, name, "ceiling"),
-            }
+        table = rounds_table(results, {"vs_plain": "plain", "vs_ceiling": "ceiling"})
         best = max((n for n in table if n.startswith("torchrl/") and "," not in n),
                    key=lambda n: table[n]["vs_plain"]["median"])  # fmt: skip
         out["populations"][kind] = {
@@ -168,13 +142,6 @@ def run_mujoco_benchmark(
             "best_slots": best,
         }
     return out
-
-
-def pin_to_one_core() -> int:
-    core = sorted(os.sched_getaffinity(0))[0]
-    os.sched_setaffinity(0, {core})
-    torch.set_num_threads(1)
-    return core
 
 
 def format_mujoco(result: dict[str, Any]) -> str:
@@ -195,7 +162,9 @@ def format_mujoco(result: dict[str, Any]) -> str:
              format_ratio(row["vs_plain"]), format_ratio(row["vs_ceiling"])]
             for name, row in pop["paths"].items()
         ]  # fmt: skip
-        parts.append(markdown_table(["path", "env steps", "steps/s", "vs plain", "vs ceiling"], rows))
+        parts.append(
+            markdown_table(["path", "env steps", "steps/s", "vs plain", "vs ceiling"], rows)
+        )
     return "\n\n".join(parts)
 
 

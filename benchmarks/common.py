@@ -120,6 +120,7 @@ def plain_episodes(
     policy: PlainPolicy = "numpy",
     record: bool = False,
     fresh_world: bool = True,
+    env_id: str = "BipedalWalker-v3",
 ) -> PlainEpisodes:
     """Stock ``gym.make("BipedalWalker-v3")`` and one MLP per member, one episode after the other.
 
@@ -142,7 +143,9 @@ def plain_episodes(
             slower loop, so not the default).
         record: keep every episode's actions (float32, as the env got them with ``"exact"``).
         fresh_world: ``False``: the stock reset, as gymnasium ships it (an episode then depends
-            on the ones the env ran before it).
+            on the ones the env ran before it). Only for the walker (a Box2D world).
+        env_id: another stock env (``"Hopper-v5"``; then ``fresh_world=False``: a MuJoCo
+            reset rewrites the whole state anyway).
 
     Returns:
         :class:`PlainEpisodes`; making the env and the policies is not timed. Returns are the
@@ -152,7 +155,7 @@ def plain_episodes(
     genomes = np.asarray(genomes)
     seeds = np.asarray(seeds).reshape(len(genomes), -1)
     kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
-    env = gym.make("BipedalWalker-v3", **kwargs)
+    env = gym.make(env_id, **kwargs)
     weights = layout.split(torch.as_tensor(genomes))[0].numpy()
     make = exact_policy if policy == "exact" else NumpyMLP
     policies = [make(layout.policy, w) for w in weights]
@@ -309,6 +312,25 @@ def ratio_rounds(
     if not isinstance(den, str):
         out["denominators"] = best
     return out
+
+
+def rounds_table(
+    results: Sequence[Mapping[str, Sequence[float]]], against: Mapping[str, str]
+) -> dict[str, dict[str, Any]]:
+    """Per path of interleaved ``results`` (one ``{path: (steps, seconds, ...)}`` per round):
+    ``steps`` (of the first round), ``steps_per_second`` (median over rounds) and its rounds,
+    and for each ``key: reference path`` of ``against`` the per-round ratios
+    (:func:`ratio_rounds`)."""
+    table = {}
+    for name in results[0]:
+        sps = [r[name][0] / r[name][1] for r in results]
+        table[name] = {
+            "steps": results[0][name][0],
+            "steps_per_second": float(np.median(sps)),
+            "steps_per_second_rounds": sps,
+            **{key: ratio_rounds(results, name, ref) for key, ref in against.items()},
+        }
+    return table
 
 
 def format_ratio(ratio: Mapping[str, Any]) -> str:

@@ -32,7 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from morph_rl.robots import DEFAULT_ROBOT, AUGMENTATION_ROLES, get_robot
+from morph_rl.robots import AUGMENTATION_ROLES, DEFAULT_ROBOT, get_robot
 
 FallPenalty = Literal["unscaled", "scaled"]
 AugmentationFn = Callable[..., "float | np.ndarray"]

@@ -334,7 +334,9 @@ def register_spec(spec: MorphologySpec) -> MorphologySpec:
     return spec
 
 
-def get_spec(name: str, mapping: GeneMapping = "tanh", robot: str = DEFAULT_ROBOT) -> MorphologySpec:
+def get_spec(
+    name: str, mapping: GeneMapping = "tanh", robot: str = DEFAULT_ROBOT
+) -> MorphologySpec:
     """A registered morphology spec of ``robot`` by name, with the chosen gene mapping."""
     specs = _SPECS.get(robot, {})
     if name not in specs:

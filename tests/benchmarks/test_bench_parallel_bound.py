@@ -86,7 +86,7 @@ def test_a_tiny_evotorch_learning_run_is_a_morph_rl_run_to_the_analysis(tmp_path
     from morph_rl.analysis import load_run
     from morph_rl.analysis.learning_speed import learning_speed
     from morph_rl.analysis.summary import confirmed_solved
-    from morph_rl.checkpoint import load_run_config
+    from morph_rl.config import load_run_config
 
     monkeypatch.setattr(bl, "SOLVED_RETURN", -1e9)  # the first evaluation "solves"
     settings = {

@@ -27,7 +27,9 @@ def exact_member_policy(spec, weights):
     for bit the rollout's)."""
     mlp = PopulationMLP(spec, torch.as_tensor(weights)[None].float())
     member = torch.zeros(1, dtype=torch.int64)
-    return lambda obs: mlp(torch.from_numpy(np.asarray(obs, dtype=np.float32)[None]), member)[0].numpy()
+    return lambda obs: mlp(torch.from_numpy(np.asarray(obs, dtype=np.float32)[None]), member)[
+        0
+    ].numpy()
 
 
 def population(members, seed=0, scale=0.5):
@@ -94,7 +96,9 @@ def test_a_member_matches_its_env_alone_with_its_body():
 def test_results_do_not_depend_on_the_slots():
     genomes = population(5, seed=4)
     seeds = np.arange(10).reshape(5, 2)
-    whole = evaluate_genomes(RolloutSpec(LAYOUT, num_slots=8, max_episode_steps=200), genomes, seeds)
+    whole = evaluate_genomes(
+        RolloutSpec(LAYOUT, num_slots=8, max_episode_steps=200), genomes, seeds
+    )
     for slots in (1, 3):
         part = evaluate_genomes(
             RolloutSpec(LAYOUT, num_slots=slots, max_episode_steps=200), genomes, seeds
@@ -108,7 +112,9 @@ def test_a_fall_step_is_scaled_like_any_other():
     genomes = population(4, seed=1)
     genomes[:, LAYOUT.slices["body"]] = 1.0  # a large body: small < 1
     aug = Augmentation("small", robot="hopper")
-    config = RolloutSpec(LAYOUT, aug, num_slots=4, max_episode_steps=100, fitness_rule=RETURN_AS_FITNESS)
+    config = RolloutSpec(
+        LAYOUT, aug, num_slots=4, max_episode_steps=100, fitness_rule=RETURN_AS_FITNESS
+    )
     results = evaluate_genomes(config, genomes, np.arange(4)[:, None])
     body = HOPPER.full_body(SPEC.as_dict(SPEC.genes_to_body(np.ones(6))))
     factor = aug.factor(body)

@@ -22,7 +22,10 @@ def _controllers(robot, seed):
     """Four controllers: uniform noise, zero torque, a sinusoid and a random tanh MLP."""
     n = robot.action_dim
     rng = np.random.default_rng(seed)
-    mlp = NumpyMLP(MLPSpec(robot.obs_dim, n, (16,)), rng.normal(0, 0.5, MLPSpec(robot.obs_dim, n, (16,)).num_params))
+    mlp = NumpyMLP(
+        MLPSpec(robot.obs_dim, n, (16,)),
+        rng.normal(0, 0.5, MLPSpec(robot.obs_dim, n, (16,)).num_params),
+    )
     return {
         "uniform": lambda obs, t: rng.uniform(-1, 1, n).astype(np.float32),
         "zero": lambda obs, t: np.zeros(n, dtype=np.float32),
@@ -100,8 +103,12 @@ def _positions(model):
 def test_a_longer_thigh_changes_exactly_the_thigh_and_what_hangs_below_it():
     env = gym.make("morph_rl/EvolvableHopper-v5").unwrapped
     stock = env.model
-    model, ratio = compile_body("hopper", env.fullpath, get_robot("hopper").full_body({"thigh_length": 0.6}))
-    thigh, leg, foot, torso = (model.geom(f"{b}_geom").id for b in ("thigh", "leg", "foot", "torso"))
+    model, ratio = compile_body(
+        "hopper", env.fullpath, get_robot("hopper").full_body({"thigh_length": 0.6})
+    )
+    thigh, leg, foot, torso = (
+        model.geom(f"{b}_geom").id for b in ("thigh", "leg", "foot", "torso")
+    )
     # the thigh's capsule: half-length 0.225 -> 0.3, its centre 0.3 below the hip, radius as is
     assert model.geom_size[thigh][1] == pytest.approx(0.3) and model.geom_size[thigh][0] == 0.05
     assert model.geom_pos[thigh][2] == pytest.approx(-0.3)
@@ -111,7 +118,9 @@ def test_a_longer_thigh_changes_exactly_the_thigh_and_what_hangs_below_it():
     body = model.geom_bodyid[thigh]
     cylinder = np.pi * 0.05**2 * 0.6 + 4 / 3 * np.pi * 0.05**3
     assert model.body_mass[body] == pytest.approx(1000 * cylinder)
-    np.testing.assert_array_equal(np.delete(model.body_mass, body), np.delete(stock.body_mass, body))
+    np.testing.assert_array_equal(
+        np.delete(model.body_mass, body), np.delete(stock.body_mass, body)
+    )
     # the torso starts 0.15 m higher, and the healthy height scales with it
     assert ratio == pytest.approx(1.4 / 1.25)
     data, stock_data = _positions(model), _positions(stock)
@@ -130,7 +139,9 @@ def test_a_longer_thigh_changes_exactly_the_thigh_and_what_hangs_below_it():
 
 def test_a_longer_foot_keeps_the_ankle_at_a_third_of_it():
     env = gym.make("morph_rl/EvolvableHopper-v5").unwrapped
-    model, _ = compile_body("hopper", env.fullpath, get_robot("hopper").full_body({"foot_length": 0.585}))
+    model, _ = compile_body(
+        "hopper", env.fullpath, get_robot("hopper").full_body({"foot_length": 0.585})
+    )
     data = _positions(model)
     foot = model.geom("foot_geom").id
     ankle = data.xanchor[model.joint("foot_joint").id][0]
@@ -141,7 +152,9 @@ def test_a_longer_foot_keeps_the_ankle_at_a_third_of_it():
 
 def test_walker2d_legs_evolve_separately():
     env = gym.make("morph_rl/EvolvableWalker2d-v5").unwrapped
-    model, _ = compile_body("walker2d", env.fullpath, get_robot("walker2d").full_body({"left_leg_radius": 0.05}))
+    model, _ = compile_body(
+        "walker2d", env.fullpath, get_robot("walker2d").full_body({"left_leg_radius": 0.05})
+    )
     assert model.geom_size[model.geom("leg_left_geom").id][0] == pytest.approx(0.05)
     assert model.geom_size[model.geom("leg_geom").id][0] == pytest.approx(0.04)
 
@@ -153,7 +166,9 @@ def test_an_episode_runs_the_body_it_was_given():
     body[spec.names.index("leg_length")] = 0.7
     obs, info = env.reset(seed=0, options={"body": body})
     np.testing.assert_array_equal(info["body"], body)
-    assert env.unwrapped.model.geom_size[env.unwrapped.model.geom("leg_geom").id][1] == pytest.approx(0.35)
+    assert env.unwrapped.model.geom_size[env.unwrapped.model.geom("leg_geom").id][
+        1
+    ] == pytest.approx(0.35)
     # a fresh env built with that body runs the same episode (the kept MjData holds no state)
     fresh = gym.make("morph_rl/EvolvableHopper-v5", body=body)
     act = _controllers(get_robot("hopper"), 0)["sine"]
@@ -180,7 +195,9 @@ def test_a_bad_body_is_refused_naming_the_parameter(body, match):
 def test_a_body_mujoco_cannot_build_is_refused_naming_the_body():
     env = gym.make("Hopper-v5").unwrapped
     body = get_robot("hopper").full_body({"thigh_radius": -0.01})  # past any spec's bounds
-    with pytest.raises(ValueError, match=r"robot 'hopper': the body .*'thigh_radius': -0.01.* cannot be built"):
+    with pytest.raises(
+        ValueError, match=r"robot 'hopper': the body .*'thigh_radius': -0.01.* cannot be built"
+    ):
         compile_body("hopper", env.fullpath, body)
 
 

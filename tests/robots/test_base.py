@@ -64,7 +64,9 @@ def test_every_robot_has_what_every_layer_reads(name):
 
 
 def test_an_augmentation_that_makes_no_sense_for_a_robot_is_refused():
-    with pytest.raises(ValueError, match=r"augmentation.name='symmetric' does not apply to robot 'hopper'"):
+    with pytest.raises(
+        ValueError, match=r"augmentation.name='symmetric' does not apply to robot 'hopper'"
+    ):
         build_run(compose_config("robot=hopper", "augmentation=symmetric"))
     # the walker and Walker2d have two legs
     build_run(compose_config("robot=walker2d", "augmentation=symmetric"))
@@ -74,7 +76,10 @@ def test_an_augmentation_that_makes_no_sense_for_a_robot_is_refused():
 @pytest.mark.parametrize(
     ("overrides", "match"),
     [
-        (["robot=hopper", "env=bipedal"], r"env.terrain='bipedal' is not a terrain of robot 'hopper'"),
+        (
+            ["robot=hopper", "env=bipedal"],
+            r"env.terrain='bipedal' is not a terrain of robot 'hopper'",
+        ),
         (["robot=hopper", "morphology=legs"], r"unknown morphology 'legs' for robot 'hopper'"),
         (["morphology=limbs"], r"unknown morphology 'limbs'"),
         (["robot=walker2d", "stop_when_solved=true"], r"robot 'walker2d' has no solved score"),

@@ -91,7 +91,9 @@ def test_specs_bound_every_limb_size_to_half_and_one_and_a_half_of_stock():
         np.testing.assert_allclose(spec.low, 0.5 * spec.original)
         np.testing.assert_allclose(spec.high, 1.5 * spec.original)
         # the reference's tanh mapping, with the bounds' +-50 %: original * (1 + 0.5 tanh(g))
-        np.testing.assert_allclose(spec.genes_to_body(np.ones(n)), spec.original * (1 + 0.5 * np.tanh(1)))
+        np.testing.assert_allclose(
+            spec.genes_to_body(np.ones(n)), spec.original * (1 + 0.5 * np.tanh(1))
+        )
 
 
 def test_stats_work_on_arrays_of_bodies():

@@ -12,6 +12,8 @@ import sys
 
 import numpy as np
 import pytest
+import torch
+from tensordict import TensorDict
 
 from morph_rl.composition import build_run
 from morph_rl.evaluation.rollout import evaluate_genomes
@@ -121,9 +123,6 @@ def test_the_example_robot_trains_through_the_registry(monkeypatch):
     env = parts.rollout.make_env(1)
     genes = np.zeros(6)
     genes[0] = 1.0  # a longer thigh
-    from tensordict import TensorDict
-    import torch
-
     env.reset(
         TensorDict(
             {"body_genes": torch.tensor(genes[None], dtype=torch.float32),

@@ -56,13 +56,18 @@ def f1_targets(robot: Robot) -> dict[str, tuple[str, str]]:
     stats = robot.stock_stats
     out = {}
     for augmentation, key in robot.augmentation_stats.items():
-        out[augmentation] = (f"{key}_pct" if f"{key}_pct" in stats else key, _DIRECTIONS[augmentation])
+        out[augmentation] = (
+            f"{key}_pct" if f"{key}_pct" in stats else key,
+            _DIRECTIONS[augmentation],
+        )
     return out
 
 
 def f3_milestones(robot: Robot) -> tuple[str, ...]:
     """The robot's two learning-speed milestones (:attr:`Robot.milestones`), then the solve."""
     return (*(f"eval>{level:g}" for level in robot.milestones), "solved")
+
+
 SETTLED_FRACTION = 0.2
 RISE_WINDOW = 3
 

@@ -534,9 +534,7 @@ def _size_label(robot: Robot, name: str) -> str:
     return f"{name} ({unit})" if unit else name
 
 
-def _body_rows(
-    robot: Robot, groups: Mapping[str, Any], labels: Sequence[str]
-) -> list[list[str]]:
+def _body_rows(robot: Robot, groups: Mapping[str, Any], labels: Sequence[str]) -> list[list[str]]:
     """The final-body table of one robot's groups: its sizes, statistics and the factor."""
     rows = []
     sizes = [n for n in robot.quantities if any(n in groups[lb]["body"] for lb in labels)]

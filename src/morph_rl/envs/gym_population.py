@@ -58,17 +58,14 @@ class PopulationGymEnv(PopulationEnvBase):
         self.envs = [
             make(render_mode=render_mode, spec=spec, **entry.kwargs) for _ in range(num_slots)
         ]
+        self.slot_envs = self.envs
         self._steppers = [_stepper(env) for env in self.envs]
 
     def _reset_slot(self, slot: int, seed: int, options: dict | None) -> None:
         self._obs[slot], _ = self.envs[slot].reset(seed=seed, options=options)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        n = self.batch_size[0]
-        actions = tensordict.get("action").numpy()
-        reward = np.zeros(n, dtype=np.float32)
-        terminated = ~self._active
-        fell = np.zeros(n, dtype=bool)
+        actions, reward, terminated, fell = self._step_arrays(tensordict)
         active = np.flatnonzero(self._active)
         obs = self._obs
         for slot in active.tolist():
@@ -82,15 +79,6 @@ class PopulationGymEnv(PopulationEnvBase):
     def render_fps(self) -> int:
         """Frames per second of real time (gymnasium's ``render_fps``: 1 / the env's dt)."""
         return int(self.envs[0].metadata.get("render_fps", 50))
-
-    def render_slot(self, slot: int = 0) -> np.ndarray:
-        """An ``rgb_array`` frame of one slot (envs must be built with that render mode)."""
-        return self.envs[slot].render()
-
-    def close(self, *, raise_if_closed: bool = True) -> None:
-        for env in self.envs:
-            env.close()
-        super().close(raise_if_closed=raise_if_closed)
 
 
 def _stepper(env):

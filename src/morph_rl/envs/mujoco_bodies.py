@@ -105,6 +105,7 @@ class EvolvableMujocoEnv:
         )
         self.body = self.default_body.copy()
         self._stock = (self.model, self._healthy_z_range)
+        self._dt_model, self._dt_value = None, None
         self._stock_key = self._key(self.morphology.full_body())
         self._built = self._stock_key
 
@@ -121,23 +122,45 @@ class EvolvableMujocoEnv:
         return obs, info
 
     def physics_step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool]:
-        """The stock ``step`` without its info dict and its second health check:
-        ``(observation, reward, terminated)``.
+        """The stock ``step`` without its overhead: ``(observation, reward, terminated)``.
 
-        gymnasium's Hopper and Walker2d step computes ``is_healthy`` twice (for the reward and
-        for the termination) and builds an info dict; here it runs once and there is none.
-        Every value and every operation of the reward is the stock one, in its order, so the
-        trajectory is the stock one bit for bit (tested over whole episodes). The population
-        env steps its slots with this.
+        gymnasium's Hopper and Walker2d step checks the action's shape, computes
+        ``is_healthy`` twice (for the reward and for the termination), builds an info dict and
+        goes through numpy's Python wrappers for every small array operation. Here the health
+        check runs once (:meth:`_healthy`), the observation and the control cost call the same
+        numpy kernels directly, and ``dt`` is kept per model: every value and every operation
+        of the reward is the stock one, in its order, so the trajectory is the stock one bit
+        for bit (tested over whole episodes). The population env steps its slots with this.
         """
-        x_before = self.data.qpos[0]
-        self._step_mujoco_simulation(action, self.frame_skip)
-        x_velocity = (self.data.qpos[0] - x_before) / self.dt
-        observation = self._get_obs()
-        healthy = self.is_healthy
+        model, data = self.model, self.data
+        qpos, qvel = data.qpos, data.qvel
+        x_before = qpos[0]
+        data.ctrl[:] = action
+        mujoco.mj_step(model, data, nstep=self.frame_skip)
+        mujoco.mj_rnePostConstraint(model, data)
+        x_velocity = (qpos[0] - x_before) / self._dt
+        if self._exclude_current_positions_from_observation:
+            # np.clip(qvel, -10, 10) is maximum then minimum, the same for every value
+            observation = np.concatenate((qpos[1:], np.minimum(np.maximum(qvel, -10), 10)))
+        else:
+            observation = self._get_obs()
+        healthy = self._healthy()
         forward_reward = self._forward_reward_weight * x_velocity
-        reward = forward_reward + healthy * self._healthy_reward - self.control_cost(action)
+        # np.sum of an array is np.add.reduce of it (numpy's own dispatch)
+        ctrl_cost = self._ctrl_cost_weight * np.add.reduce(np.square(action), axis=None)
+        reward = forward_reward + healthy * self._healthy_reward - ctrl_cost
         return observation, reward, (not healthy) and self._terminate_when_unhealthy
+
+    def _healthy(self) -> bool:
+        """gymnasium's ``is_healthy`` (a subclass may compute the same with fewer calls)."""
+        return self.is_healthy
+
+    @property
+    def _dt(self) -> float:
+        # the stock ``dt``, computed once per model
+        if self._dt_model is not self.model:
+            self._dt_model, self._dt_value = self.model, self.dt
+        return self._dt_value
 
     def _build(self, full: Mapping[str, float]) -> None:
         """Swap in the model of ``full`` (the stock model itself for the original body)."""
@@ -166,6 +189,18 @@ class EvolvableHopper(EvolvableMujocoEnv, HopperEnv):
     """gymnasium's ``Hopper-v5`` with evolvable thigh, leg and foot (:mod:`morph_rl.robots.hopper`)."""
 
     robot_name = "hopper"
+
+    def _healthy(self) -> bool:
+        """gymnasium's Hopper ``is_healthy`` with one concatenation and one reduction: the
+        same comparisons of the same values (``a < s`` is ``s > a``, NaN unhealthy in both)."""
+        qpos = self.data.qpos
+        z, angle = qpos[1], qpos[2]
+        min_state, max_state = self._healthy_state_range
+        min_z, max_z = self._healthy_z_range
+        min_angle, max_angle = self._healthy_angle_range
+        state = np.concatenate((qpos[2:], self.data.qvel))
+        healthy_state = bool(np.logical_and.reduce((state > min_state) & (state < max_state)))
+        return healthy_state and min_z < z < max_z and min_angle < angle < max_angle
 
 
 class EvolvableWalker2d(EvolvableMujocoEnv, Walker2dEnv):

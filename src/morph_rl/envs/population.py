@@ -66,6 +66,7 @@ class PopulationWalkerEnv(PopulationEnvBase):
             )
             for _ in range(num_slots)
         ]
+        self.slot_envs = self.walkers
         # all slots' lidar in one numpy computation (bit for bit Box2D's); a rendered walker
         # casts its own rays, which render() draws
         self._lidar = BatchLidar(num_slots) if render_mode is None else None
@@ -77,11 +78,7 @@ class PopulationWalkerEnv(PopulationEnvBase):
             self._lidar.set_terrain(slot, walker.terrain_edges(), walker.terrain_polygons())
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        n = self.batch_size[0]
-        actions = tensordict.get("action").numpy()
-        reward = np.zeros(n, dtype=np.float32)
-        terminated = ~self._active
-        fell = np.zeros(n, dtype=bool)
+        actions, reward, terminated, fell = self._step_arrays(tensordict)
         # the action's motor commands for every slot at once (the walker's physics_step does
         # the same for one action)
         magnitude = np.clip(np.abs(actions), 0, 1)
@@ -90,7 +87,7 @@ class PopulationWalkerEnv(PopulationEnvBase):
         costs = (0.00035 * MOTORS_TORQUE) * magnitude
         active = np.flatnonzero(self._active)
         own_lidar = (
-            np.ones(n, dtype=bool) if self._lidar is None else ~self._lidar.covered
+            np.ones(len(fell), dtype=bool) if self._lidar is None else ~self._lidar.covered
         ).tolist()
         batched, positions = [], []
         for slot in active.tolist():
@@ -111,15 +108,6 @@ class PopulationWalkerEnv(PopulationEnvBase):
             slots = np.array(batched)
             self._obs[slots, _STATE_DIM:] = self._lidar.fractions(slots, np.array(positions))
         return self._step_output(active, reward, terminated, fell)
-
-    def render_slot(self, slot: int = 0) -> np.ndarray:
-        """An ``rgb_array`` frame of one slot (walkers must be built with that render mode)."""
-        return self.walkers[slot].render()
-
-    def close(self, *, raise_if_closed: bool = True) -> None:
-        for walker in self.walkers:
-            walker.close()
-        super().close(raise_if_closed=raise_if_closed)
 
 
 def make_population_env(

@@ -25,8 +25,9 @@ class PopulationEnvBase(EnvBase):
     """What every population env shares: ``num_slots`` slots, each running its own episode of
     one population member with its own seed and body, idle once its episode ends.
 
-    Subclasses build the slots' simulators, reset one slot (:meth:`_reset_slot`) and step the
-    running ones (``_step``, ending with :meth:`_step_output`).
+    Subclasses build the slots' simulators (one gymnasium env per slot, in :attr:`slot_envs`),
+    reset one slot (:meth:`_reset_slot`) and step the running ones (``_step``, ending with
+    :meth:`_step_output`).
 
     Args:
         num_slots: the batch size (episodes stepped together).
@@ -60,6 +61,7 @@ class PopulationEnvBase(EnvBase):
         self._members = np.zeros(num_slots, dtype=np.int64)
         self._pending_bodies: dict[int, np.ndarray] = {}
         self._rng = np.random.default_rng()
+        self.slot_envs: list = []
         self._make_specs(num_slots, obs_dim, action_dim)
 
     def _make_specs(self, n: int, obs_dim: int, action_dim: int) -> None:
@@ -131,6 +133,18 @@ class PopulationEnvBase(EnvBase):
             batch_size=self.batch_size,
         )
 
+    def _step_arrays(self, tensordict: TensorDictBase):
+        """``(actions, reward, terminated, fell)`` a step fills in: the slots' actions, and
+        zero rewards, ``terminated`` set for the idle slots, no falls."""
+        n = self.batch_size[0]
+        terminated = ~self._active
+        return (
+            tensordict.get("action").numpy(),
+            np.zeros(n, dtype=np.float32),
+            terminated,
+            np.zeros(n, dtype=bool),
+        )
+
     def _step_output(
         self, active: np.ndarray, reward: np.ndarray, terminated: np.ndarray, fell: np.ndarray
     ) -> TensorDictBase:
@@ -160,3 +174,12 @@ class PopulationEnvBase(EnvBase):
 
     def _set_seed(self, seed: int | None) -> None:
         self._rng = np.random.default_rng(seed)
+
+    def render_slot(self, slot: int = 0) -> np.ndarray:
+        """An ``rgb_array`` frame of one slot (its env must be built with that render mode)."""
+        return self.slot_envs[slot].render()
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        for env in self.slot_envs:
+            env.close()
+        super().close(raise_if_closed=raise_if_closed)

@@ -14,9 +14,9 @@ and a config file ``conf/robot/<name>.yaml`` (see README, "Robots").
 from __future__ import annotations
 
 import importlib
-from functools import cached_property
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 from morph_rl.morphology import (

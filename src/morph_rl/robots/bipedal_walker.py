@@ -26,7 +26,14 @@ from morph_rl.morphology import (
 )
 from morph_rl.robots.base import BodyStat, Robot, Terrain, register_robot
 from morph_rl.robots.drawing import DEFAULT_COLOR, hide_axes, lighten
-from morph_rl.task import ACTION_DIM, ENV_IDS, MAX_EPISODE_STEPS, OBS_DIM, SOLVED_RETURN, FitnessRule
+from morph_rl.task import (
+    ACTION_DIM,
+    ENV_IDS,
+    MAX_EPISODE_STEPS,
+    OBS_DIM,
+    SOLVED_RETURN,
+    FitnessRule,
+)
 
 # gymnasium's BipedalWalker hull polygon and hip anchor, in px (HULL_POLY, LEG_DOWN * SCALE)
 HULL_POLY_PX = ((-30.0, 9.0), (6.0, 9.0), (34.0, 1.0), (34.0, -8.0), (-30.0, -8.0))
@@ -211,7 +218,9 @@ BIPEDAL_WALKER = register_robot(
                 entry_point="morph_rl.envs.walker:EvolvableBipedalWalker",
                 max_episode_steps=MAX_EPISODE_STEPS[terrain],
                 kwargs={"hardcore": terrain == "hardcore"},
-                stock_id="BipedalWalkerHardcore-v3" if terrain == "hardcore" else "BipedalWalker-v3",
+                stock_id="BipedalWalkerHardcore-v3"
+                if terrain == "hardcore"
+                else "BipedalWalker-v3",
             )
             for terrain in ENV_IDS
         },

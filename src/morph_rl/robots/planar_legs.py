@@ -24,14 +24,16 @@ standing up.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from morph_rl.morphology import MorphologySpec, relative_spec
+from morph_rl.robots.base import BodyStat, Robot, Terrain
 from morph_rl.robots.drawing import DEFAULT_COLOR, capsule_outline, hide_axes, lighten
+from morph_rl.task import RETURN_AS_FITNESS
 
 SEGMENTS = ("thigh", "leg", "foot")
 DIMENSIONS = ("length", "radius")
@@ -89,7 +91,12 @@ class PlanarLegs:
     @property
     def quantities(self) -> dict[str, float]:
         """Every body quantity with its stock value."""
-        return {leg.quantity(s, d): self.stock[f"{s}_{d}"] for leg in self.legs for s in SEGMENTS for d in DIMENSIONS}
+        return {
+            leg.quantity(s, d): self.stock[f"{s}_{d}"]
+            for leg in self.legs
+            for s in SEGMENTS
+            for d in DIMENSIONS
+        }
 
     def spec(self, name: str, robot: str, fraction: float = DEFAULT_FRACTION) -> MorphologySpec:
         """Every limb size within ``fraction`` of its stock value either way."""
@@ -99,9 +106,10 @@ class PlanarLegs:
     def leg_volume(self, body: Mapping[str, Any], leg: Leg) -> Any:
         """The volume of one leg's three capsules, in litres."""
         sizes = leg.sizes(body)
-        return sum(
-            capsule_volume(sizes[f"{s}_radius"], sizes[f"{s}_length"]) for s in SEGMENTS
-        ) * LITRES_PER_M3
+        return (
+            sum(capsule_volume(sizes[f"{s}_radius"], sizes[f"{s}_length"]) for s in SEGMENTS)
+            * LITRES_PER_M3
+        )
 
     def limb_volume(self, body: Mapping[str, Any]) -> Any:
         """The volume of all limb capsules (the torso excluded), in litres; at density 1000
@@ -285,6 +293,70 @@ class PlanarLegs:
         if annotate and annotation:
             ax.set_xlabel("\n".join(annotation), fontsize=7)
         return ax
+
+    # -- the registry entry ----------------------------------------------------------------------
+    def full(self, body: Mapping[str, Any]) -> dict[str, Any]:
+        """``body``'s sizes over the stock ones (other keys dropped)."""
+        stock = self.quantities
+        return {**stock, **{k: v for k, v in body.items() if k in stock}}
+
+    def robot(
+        self,
+        *,
+        name: str,
+        title: str,
+        gym_name: str,
+        obs_dim: int,
+        action_dim: int,
+        solved_return: float | None,
+        stats: Callable[[Mapping[str, Any]], dict[str, Any]],
+        stat_labels: tuple[BodyStat, ...],
+        augmentation_stats: Mapping[str, str],
+        annotation: Callable[[Mapping[str, Any]], tuple[str, ...]],
+    ) -> Robot:
+        """The :class:`~morph_rl.robots.Robot` of a gymnasium MuJoCo walker with this body plan:
+        ``limbs`` (every size ±50 %) and ``fixed``, the ``flat`` terrain of
+        ``morph_rl/Evolvable<gym_name>`` (1000 steps, the stock ``<gym_name>``), the plain
+        return as training fitness, the generic population env, this plan's drawing with
+        ``annotation(stats)`` below it, and :meth:`edit_model_spec`."""
+        quantities = self.quantities
+
+        def draw_body(ax, body, title=None, **kwargs):
+            full = self.full(body)
+            return self.draw(ax, full, title, annotation=annotation(stats(full)), **kwargs)
+
+        return Robot(
+            name=name,
+            title=title,
+            quantities=quantities,
+            units=dict.fromkeys(quantities, "m"),
+            specs=(self.spec("limbs", robot=name), MorphologySpec("fixed", (), robot=name)),
+            default_morphology="limbs",
+            terrains={
+                "flat": Terrain(
+                    env_id=f"morph_rl/Evolvable{gym_name}",
+                    entry_point=f"morph_rl.envs.mujoco_bodies:Evolvable{gym_name.split('-')[0]}",
+                    max_episode_steps=1000,
+                    stock_id=gym_name,
+                )
+            },
+            obs_dim=obs_dim,
+            action_dim=action_dim,
+            solved_return=solved_return,
+            fitness_rule=RETURN_AS_FITNESS,
+            fall_is_penalty=False,
+            stats=stats,
+            stat_labels=stat_labels,
+            augmentation_stats=augmentation_stats,
+            return_levels=(1000.0, 2000.0, 3000.0),
+            population_env="morph_rl.envs.gym_population:make_gym_population_env",
+            draw_body=draw_body,
+            body_extent=lambda body: self.extent(self.full(body)),
+            draw_margins=(0.45, 0.45, 0.08, 0.05),
+            scale_bar=(0.2, "m"),
+            video_mode="mujoco",
+            edit_model=self.edit_model_spec,
+        )
 
 
 def capsule_volume(radius: Any, length: Any) -> Any:

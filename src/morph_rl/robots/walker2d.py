@@ -15,10 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from morph_rl.morphology import MorphologySpec
-from morph_rl.robots.base import BodyStat, Robot, Terrain, register_robot
+from morph_rl.robots.base import BodyStat, register_robot
 from morph_rl.robots.planar_legs import Leg, PlanarLegs
-from morph_rl.task import RETURN_AS_FITNESS
 
 #: gymnasium's walker2d_v5.xml: both legs the same, the thigh 0.45 m long and 0.05 m thick
 #: (radius), the leg 0.5 and 0.04, the foot 0.2 and 0.06, the ankle above the foot's heel.
@@ -54,51 +52,14 @@ def walker2d_stats(body: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _full(body):
-    return {**QUANTITIES, **{k: v for k, v in body.items() if k in QUANTITIES}}
-
-
-def draw_body(ax, body, title=None, **kwargs):
-    """One Walker2d body to scale (m), the right leg left of the left one: see
-    :meth:`PlanarLegs.draw`."""
-    full = _full(body)
-    stats = walker2d_stats(full)
-    annotation = (
-        f"limb volume {float(stats['limb_volume_pct']):.0f} % · "
-        f"shorter leg {float(stats['shorter_leg_height']):.2f} m",
-        f"asymmetry {float(stats['asymmetry']):.2f}",
-    )
-    return PLAN.draw(ax, full, title, annotation=annotation, **kwargs)
-
-
-def body_extent(body):
-    return PLAN.extent(_full(body))
-
-
 WALKER2D = register_robot(
-    Robot(
+    PLAN.robot(
         name="walker2d",
         title="Walker2d (MuJoCo)",
-        quantities=QUANTITIES,
-        units=dict.fromkeys(QUANTITIES, "m"),
-        specs=(
-            PLAN.spec("limbs", robot="walker2d"),
-            MorphologySpec("fixed", (), robot="walker2d"),
-        ),
-        default_morphology="limbs",
-        terrains={
-            "flat": Terrain(
-                env_id="morph_rl/EvolvableWalker2d-v5",
-                entry_point="morph_rl.envs.mujoco_bodies:EvolvableWalker2d",
-                max_episode_steps=1000,
-                stock_id="Walker2d-v5",
-            )
-        },
+        gym_name="Walker2d-v5",
         obs_dim=17,
         action_dim=6,
         solved_return=None,
-        fitness_rule=RETURN_AS_FITNESS,
-        fall_is_penalty=False,
         stats=walker2d_stats,
         stat_labels=(
             BodyStat("limb_volume_pct", "limb volume (% of stock)"),
@@ -111,13 +72,10 @@ WALKER2D = register_robot(
             "small": "limb_volume",
             "tall": "shorter_leg_height",
         },
-        return_levels=(1000.0, 2000.0, 3000.0),
-        population_env="morph_rl.envs.gym_population:make_gym_population_env",
-        draw_body=draw_body,
-        body_extent=body_extent,
-        draw_margins=(0.45, 0.45, 0.08, 0.05),
-        scale_bar=(0.2, "m"),
-        video_mode="mujoco",
-        edit_model=PLAN.edit_model_spec,
+        annotation=lambda stats: (
+            f"limb volume {float(stats['limb_volume_pct']):.0f} % · "
+            f"shorter leg {float(stats['shorter_leg_height']):.2f} m",
+            f"asymmetry {float(stats['asymmetry']):.2f}",
+        ),
     )
 )
