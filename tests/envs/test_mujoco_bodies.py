@@ -222,3 +222,18 @@ def test_physics_step_is_the_stock_step(name):
             assert (r1, d1) == (r2, d2), t
             if d1:
                 break
+
+
+def test_a_rendered_frame_shows_the_episode_s_body():
+    env = gym.make("morph_rl/EvolvableHopper-v5", render_mode="rgb_array").unwrapped
+    try:
+        env.reset(seed=0)
+        stock = env.render()
+    except Exception as err:  # no OpenGL backend here: the videos are skipped too
+        pytest.skip(f"no GL backend for MuJoCo rendering: {err}")
+    env.reset(seed=0, options={"body": {"leg_length": 0.75, "thigh_length": 0.6}})
+    assert env.mujoco_renderer.model is env.model
+    tall = env.render()
+    assert tall.shape == stock.shape and not np.array_equal(tall, stock)
+    env.reset(seed=0)
+    np.testing.assert_array_equal(env.render(), stock)

@@ -20,6 +20,7 @@ from functools import cached_property
 from typing import Any
 
 from morph_rl.morphology import (
+    DEFAULT_ROBOT,
     MorphologySpec,
     get_spec,
     register_body_quantities,
@@ -27,8 +28,17 @@ from morph_rl.morphology import (
 )
 from morph_rl.task import FitnessRule
 
-#: The robot of configs, runs and specs that name none.
-DEFAULT_ROBOT = "bipedal_walker"
+__all__ = [
+    "AUGMENTATION_ROLES",
+    "DEFAULT_ROBOT",  # the robot of configs, runs and specs that name none
+    "BodyStat",
+    "Robot",
+    "Terrain",
+    "available_robots",
+    "get_robot",
+    "load",
+    "register_robot",
+]
 
 #: The built-in augmentations that read a body statistic, and the role that statistic plays:
 #: ``symmetric`` the asymmetry of left and right, ``small`` the body's size (area, volume),

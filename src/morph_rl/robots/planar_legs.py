@@ -243,8 +243,9 @@ class PlanarLegs:
         margins: tuple[float, float, float, float] = (0.3, 0.3, 0.08, 0.05),
     ) -> Any:
         """Draw one body standing straight, to scale (metres, equal aspect) on ``ax``: the torso
-        grey, each leg's capsules in ``color`` (the right leg; the left one lighter, drawn
-        ``gap`` to its right), the stock body dashed behind, the ground at 0."""
+        grey, each leg's capsules in ``color`` (of two legs the right one; the left one lighter,
+        drawn :meth:`gap` to its right), the stock body dashed over it, the ground at 0, each
+        leg's ``length×radius`` beside it and ``annotation`` below."""
         from matplotlib import patches
 
         gap = self.gap()
@@ -269,7 +270,8 @@ class PlanarLegs:
                 )
             )  # fmt: skip
         if label_sizes:
-            for leg, side in zip(self.legs, (1, -1), strict=False):
+            # the one leg's sizes on the right; of two legs, each on its own side
+            for leg, side in zip(self.legs, (1,) if len(self.legs) == 1 else (-1, 1), strict=True):
                 sizes = leg.sizes(body)
                 lines = [
                     f"{s} {sizes[f'{s}_length']:.2f}×{sizes[f'{s}_radius']:.3f}" for s in SEGMENTS
