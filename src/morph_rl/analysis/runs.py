@@ -520,7 +520,13 @@ def load_runs(paths: Iterable[str | Path]) -> tuple[list[Run], list[SkippedRun]]
 
 # -- grouping ---------------------------------------------------------------------------------------
 #: Config entries that split runs of one augmentation into separate groups when they differ.
-CONTEXT_KEYS = ("robot.name", "env.terrain", "morphology.name", "augmentation.params")
+CONTEXT_KEYS = (
+    "robot.name",
+    "env.terrain",
+    "morphology.name",
+    "preset_name",
+    "augmentation.params",
+)
 
 
 @dataclass
@@ -551,7 +557,8 @@ def _context_value(run: Run, key: str) -> Any:
 def _format_context(key: str, value: Any) -> str:
     if isinstance(value, Mapping):
         return ", ".join(f"{k}={v}" for k, v in value.items()) or "no params"
-    return str(value)
+    name = key.removesuffix(".name").removesuffix("_name").rsplit(".", 1)[-1]
+    return f"{name} {value}"
 
 
 def augmentation_order(name: str) -> tuple[int, str]:
@@ -562,8 +569,9 @@ def augmentation_order(name: str) -> tuple[int, str]:
 
 
 def group_runs(runs: Sequence[Run]) -> list[RunGroup]:
-    """Group runs by augmentation, split further by robot / terrain / morphology / augmentation params
-    where the runs of one augmentation differ in them. Runs in a group are sorted by seed.
+    """Group runs by augmentation, split further by robot / terrain / morphology / preset /
+    augmentation params where the runs of one augmentation differ in them. Runs in a group are
+    sorted by seed.
     """
     by_aug: dict[str, list[Run]] = {}
     for run in runs:
