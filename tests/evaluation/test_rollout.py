@@ -15,14 +15,23 @@ from morph_rl.evaluation.rollout import (
 from morph_rl.genome import GenomeLayout
 from morph_rl.morphology import LEGS
 from morph_rl.policy import MLPSpec, NumpyMLP
+from morph_rl.robots import get_robot
 
 LAYOUT = GenomeLayout(MLPSpec(), LEGS)
+#: The training-time rules hold for every robot: the walker's env and the MuJoCo robots' one.
+#: A hopper's small random policies stand for a while (up to a few hundred steps).
+ROBOT_CASES = {
+    "bipedal_walker": (LAYOUT, 0.3),
+    "hopper": (GenomeLayout(MLPSpec(11, 3, (16,)), get_robot("hopper").spec()), 0.02),
+}
 
 
-def population(members, seed=0, scale=0.3):
+def population(members, seed=0, scale=0.3, layout=LAYOUT, noise=0.1):
     g = torch.Generator().manual_seed(seed)
-    center = torch.randn(LAYOUT.num_params, generator=g, dtype=torch.float64) * scale
-    return center + 0.1 * torch.randn(members, LAYOUT.num_params, generator=g, dtype=torch.float64)
+    center = torch.randn(layout.num_params, generator=g, dtype=torch.float64) * scale
+    return center + noise * torch.randn(
+        members, layout.num_params, generator=g, dtype=torch.float64
+    )
 
 
 def test_results_do_not_depend_on_the_chunking():
@@ -104,11 +113,14 @@ def test_an_env_is_reused_for_a_smaller_population():
     np.testing.assert_array_equal(small.raw_returns, big.raw_returns[:2])
 
 
-def test_a_training_time_limit_cuts_training_episodes_only():
-    genomes, seeds = population(6, seed=3), np.arange(6)[:, None]
-    short = evaluate_genomes(RolloutSpec(LAYOUT, num_slots=4, max_episode_steps=40), genomes, seeds)
+@pytest.mark.parametrize("robot", sorted(ROBOT_CASES))
+def test_a_training_time_limit_cuts_training_episodes_only(robot):
+    layout, scale = ROBOT_CASES[robot]
+    genomes = population(6, seed=3, scale=scale, layout=layout, noise=scale / 3)
+    seeds = np.arange(6)[:, None]
+    short = evaluate_genomes(RolloutSpec(layout, num_slots=4, max_episode_steps=40), genomes, seeds)
     rule = FitnessRule(fall_penalty=None, solved_bonus=0.0, max_episode_steps=40)
-    config = RolloutSpec(LAYOUT, num_slots=4, max_episode_steps=120, fitness_rule=rule)
+    config = RolloutSpec(layout, num_slots=4, max_episode_steps=120, fitness_rule=rule)
     env = config.make_env()
     cut = evaluate_genomes(config, genomes, seeds, env=env)
     # a cut episode is the first 40 steps of the full one, and its fitness is their return
@@ -119,19 +131,23 @@ def test_a_training_time_limit_cuts_training_episodes_only():
     # the same env scores to its own limit when asked for the plain return (an evaluation)
     full = evaluate_genomes(config, genomes, seeds, env=env, fitness_rule=RETURN_AS_FITNESS)
     alone = evaluate_genomes(
-        RolloutSpec(LAYOUT, num_slots=4, max_episode_steps=120), genomes, seeds
+        RolloutSpec(layout, num_slots=4, max_episode_steps=120), genomes, seeds
     )
     np.testing.assert_array_equal(full.raw_returns, alone.raw_returns)
     assert full.lengths.max() > 40
 
 
-def test_the_action_cost_is_charged_to_the_fitness_only():
-    genomes, seeds = population(4, seed=5), np.arange(4)[:, None]
-    plain = RolloutSpec(LAYOUT, max_episode_steps=60, fitness_rule=RETURN_AS_FITNESS)
+@pytest.mark.parametrize("robot", sorted(ROBOT_CASES))
+def test_the_action_cost_is_charged_to_the_fitness_only(robot):
+    layout, scale = ROBOT_CASES[robot]
+    genomes = population(4, seed=5, scale=scale, layout=layout, noise=scale / 3)
+    seeds = np.arange(4)[:, None]
+    plain = RolloutSpec(layout, max_episode_steps=60, fitness_rule=RETURN_AS_FITNESS)
     rule = FitnessRule(fall_penalty=None, solved_bonus=0.0, action_cost=0.05)
-    charged = RolloutSpec(LAYOUT, max_episode_steps=60, fitness_rule=rule)
+    charged = RolloutSpec(layout, max_episode_steps=60, fitness_rule=rule)
     a, b = evaluate_genomes(plain, genomes, seeds), evaluate_genomes(charged, genomes, seeds)
     np.testing.assert_array_equal(a.returns, b.returns)
     np.testing.assert_allclose(b.fitness, a.returns - 0.05 * a.effort, rtol=0, atol=1e-9)
     # effort: the clipped |action| summed over the motors and the steps
-    assert np.all(a.effort > 0) and np.all(a.effort <= 4 * a.lengths)
+    motors = layout.policy.action_dim
+    assert np.all(a.effort > 0) and np.all(a.effort <= motors * a.lengths)
