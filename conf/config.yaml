@@ -7,12 +7,14 @@ defaults:
   - augmentation: free    # reward factor of the body: free | symmetric | small | tall
   - env: bipedal          # terrain: bipedal | hardcore (walker), flat (MuJoCo robots)
   - morphology: legs      # what evolves of the body: legs | legs_hull_density | fixed; limbs
-  - robot: bipedal_walker # bipedal_walker | hopper | walker2d (a MuJoCo robot picks env and morphology)
   - policy: mlp           # the seed's 24 -> 40 -> 40 -> 4 tanh MLP
   - es: pepg              # evolution strategy: pepg | openes | cmaes
   - evaluator: local      # where rollouts run: serial | local (all cores) | ray
   - logger: wandb         # wandb (offline by default) | csv | none; metrics.jsonl is always written
   - preset: null          # a training recipe: ha2019 (the defaults, named) | fast
+  # after the preset: a MuJoCo robot's training fitness rule (`shaping`) replaces a walker
+  # recipe's; the walker's file sets nothing else
+  - robot: bipedal_walker # bipedal_walker | hopper | walker2d (a MuJoCo robot picks env and morphology)
   - experiment: null      # a study's values (paper, smoke, study_a, ...)
   - debug: null           # `debug=tiny` shrinks any run to seconds
 

@@ -1,7 +1,9 @@
 # @package _global_
 # David Ha's PEPG recipe (Reinforcement Learning for Improving Agent Design, 2019), as the
 # reference code trains BipedalWalker bodies: the project's defaults, named and pinned here so
-# that they stay reproducible whatever the defaults become.
+# that they stay reproducible whatever the defaults become. Its `shaping` (the fall penalty
+# replaced by 0, +100 above 300) is the walker's: with robot=hopper or robot=walker2d the robot's
+# config, later in the defaults, keeps the plain return as the training fitness.
 #   python train.py preset=ha2019
 defaults:
   - override /es: pepg

@@ -4,6 +4,7 @@ refuses what does not fit it."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -11,7 +12,6 @@ from morph_rl.augmentations import Augmentation
 from morph_rl.composition import build_run
 from morph_rl.morphology import get_spec
 from morph_rl.robots import AUGMENTATION_ROLES, available_robots, get_robot
-from morph_rl.task import FitnessRule
 
 from ..helpers import CONF, compose_config
 
@@ -37,10 +37,8 @@ def test_a_robot_config_file_selects_the_robot_and_its_defaults(name):
     assert parts.layout.policy.obs_dim == robot.obs_dim
     assert parts.layout.policy.action_dim == robot.action_dim
     # the config file's shaping is the registry's default training fitness rule
-    shaping = FitnessRule(**{k: cfg.shaping[k] for k in ("fall_penalty", "solved_bonus")})
-    assert (shaping.fall_penalty, shaping.solved_bonus) == (
-        robot.fitness_rule.fall_penalty,
-        robot.fitness_rule.solved_bonus,
+    assert parts.rollout.fitness_rule == replace(
+        robot.fitness_rule, solved_threshold=cfg.shaping.solved_threshold
     )
 
 

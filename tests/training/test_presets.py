@@ -37,6 +37,22 @@ def test_the_learning_speed_experiment_runs_the_fast_preset_serially_to_a_cap():
     assert cfg.evaluator.backend == "serial" and cfg.max_env_steps == 20_000_000
 
 
+@pytest.mark.parametrize("robot", ["hopper", "walker2d"])
+@pytest.mark.parametrize("preset", ["ha2019", "fast"])
+def test_a_walker_recipe_keeps_a_mujoco_robot_s_training_fitness(preset, robot):
+    """The recipes' shaping (fall penalty 0, +100 above 300, fast's action charge) is the
+    walker's: a MuJoCo robot's config comes later and keeps the plain return."""
+    cfg, recipe = (
+        compose_config(f"robot={robot}", f"preset={preset}"),
+        compose_config(f"preset={preset}"),
+    )
+    shaping = cfg.shaping
+    assert shaping == compose_config(f"robot={robot}").shaping
+    assert shaping.fall_penalty is None and shaping.solved_bonus == shaping.action_cost == 0.0
+    assert cfg.es == recipe.es and cfg.policy == recipe.policy
+    assert cfg.env.terrain == "flat" and cfg.morphology.name == "limbs"
+
+
 @pytest.mark.parametrize("preset", ["fast"])
 def test_a_preset_trains_end_to_end_at_debug_tiny(preset, tmp_path):
     run_train(
