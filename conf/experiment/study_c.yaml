@@ -7,10 +7,10 @@
 #   python train.py -m experiment=study_c   (the 6 runs one after the other, no report)
 # Walker2d instead: python -m morph_rl.study study_c robot=walker2d stop_when_solved=false
 #
-# The budget: 20M env steps per run, the same for both arms. The population env runs Hopper at
-# about 7k-8k env steps/s on one core of this machine while both cores are busy (bench_mujoco.py),
-# so a run takes about 45-60 min of its core, and the 6 runs, 2 at a time, about 2.5-3 h of the
-# whole machine (a tenth of that for the evaluations). Hopper episodes last 1000 steps once the
+# The budget: 20M env steps per run, the same for both arms. Its cost is not measured yet:
+# results/benchmarks/mujoco.md measured the population env at 0.63-0.70k Hopper steps/s on one
+# niced core while two training runs held both cores, which would make a run 8-9 h; an idle
+# core is faster by an unmeasured factor. Hopper episodes last 1000 steps once the
 # hopper stays up, so 20M steps are about 160 full-length generations of 128 members. A run stops
 # earlier once solved (stop_when_solved): an evaluation of its top genome at or above 3800
 # (gymnasium's reward threshold for Hopper-v5) confirmed over 100 check episodes.
