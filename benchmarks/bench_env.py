@@ -38,10 +38,10 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 import torch
 from common import (
     format_ratio,
+    length_summary,
     markdown_table,
     memory_kib,
     plain_episodes,
@@ -109,7 +109,6 @@ def run_env_benchmark(
     layout = GenomeLayout(MLPSpec(), LEGS)
     _, genomes, seeds = sample_population(layout, members, seed)
     episodes = record_actions(layout, genomes, seeds, max_episode_steps)
-    lengths = np.array([len(a) for a in episodes])
     paths = {
         "plain": lambda: plain_loop(layout, genomes, seeds, max_episode_steps),
         "ceiling": lambda: replay(episodes, seeds[:, 0]),
@@ -128,12 +127,7 @@ def run_env_benchmark(
         "rounds": rounds,
         "max_episode_steps": max_episode_steps,
         "cores": sorted(os.sched_getaffinity(0)),
-        "episode_lengths": {
-            "min": int(lengths.min()),
-            "median": int(np.median(lengths)),
-            "max": int(lengths.max()),
-            "total": int(lengths.sum()),
-        },
+        "episode_lengths": length_summary(episodes),
         "paths": table,
     }
 

@@ -44,6 +44,7 @@ import numpy as np
 from bench_env import pin_to_one_core, torchrl_path
 from common import (
     format_ratio,
+    length_summary,
     machine_info,
     markdown_table,
     plain_episodes,
@@ -127,17 +128,11 @@ def run_mujoco_benchmark(
             f"torchrl/{max(slots)}, new bodies": new_bodies,
         }
         results = [{name: run() for name, run in paths.items()} for _ in range(rounds)]
-        lengths = np.array([len(e) for e in episodes])
         table = rounds_table(results, {"vs_plain": "plain", "vs_ceiling": "ceiling"})
         best = max((n for n in table if n.startswith("torchrl/") and "," not in n),
                    key=lambda n: table[n]["vs_plain"]["median"])  # fmt: skip
         out["populations"][kind] = {
-            "episode_lengths": {
-                "min": int(lengths.min()),
-                "median": int(np.median(lengths)),
-                "max": int(lengths.max()),
-                "total": int(lengths.sum()),
-            },
+            "episode_lengths": length_summary(episodes),
             "paths": table,
             "best_slots": best,
         }

@@ -280,6 +280,17 @@ def memory_kib(pid: int | None = None) -> dict[str, int | None]:
     return out
 
 
+def length_summary(episodes: Sequence[Sequence[Any]]) -> dict[str, int]:
+    """``min``, ``median``, ``max`` and ``total`` of the episodes' lengths (steps)."""
+    lengths = np.array([len(e) for e in episodes])
+    return {
+        "min": int(lengths.min()),
+        "median": int(np.median(lengths)),
+        "max": int(lengths.max()),
+        "total": int(lengths.sum()),
+    }
+
+
 def spread(values: Sequence[float]) -> dict[str, Any]:
     """``median``, ``min`` and ``max`` of per-round values, and the ``rounds`` themselves."""
     values = [float(v) for v in values]

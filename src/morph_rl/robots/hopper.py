@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from morph_rl.robots.base import BodyStat, register_robot
-from morph_rl.robots.planar_legs import Leg, PlanarLegs
+from morph_rl.robots.planar_legs import VOLUME_LABELS, Leg, PlanarLegs, volume_annotation
 
 #: gymnasium's hopper.xml: the thigh 0.45 m long and 0.05 m thick (radius), the leg 0.5 and
 #: 0.04, the foot 0.39 and 0.06; the ankle a third of the foot's length from its heel.
@@ -29,17 +29,11 @@ PLAN = PlanarLegs(
     heel=1.0 / 3.0,
 )
 QUANTITIES = PLAN.quantities
-STOCK_LIMB_VOLUME = float(PLAN.limb_volume(QUANTITIES))
 
 
 def hopper_stats(body: Mapping[str, Any]) -> dict[str, Any]:
     """Limb volume (litres, and % of stock) and the leg's height (m) of a full hopper body."""
-    volume = PLAN.limb_volume(body)
-    return {
-        "limb_volume": volume,
-        "limb_volume_pct": 100.0 * volume / STOCK_LIMB_VOLUME,
-        "leg_height": PLAN.leg_heights(body)[0],
-    }
+    return {**PLAN.volume_stats(body), "leg_height": PLAN.leg_heights(body)[0]}
 
 
 HOPPER = register_robot(
@@ -51,15 +45,8 @@ HOPPER = register_robot(
         action_dim=3,
         solved_return=3800.0,
         stats=hopper_stats,
-        stat_labels=(
-            BodyStat("limb_volume_pct", "limb volume (% of stock)"),
-            BodyStat("limb_volume", "limb volume (L; kg at 1000 kg/m³)", ".2f"),
-            BodyStat("leg_height", "leg height (m)", ".3f"),
-        ),
+        stat_labels=(*VOLUME_LABELS, BodyStat("leg_height", "leg height (m)", ".3f")),
         augmentation_stats={"small": "limb_volume", "tall": "leg_height"},
-        annotation=lambda stats: (
-            f"limb volume {float(stats['limb_volume_pct']):.0f} % · "
-            f"leg height {float(stats['leg_height']):.2f} m",
-        ),
+        annotation=lambda stats: (volume_annotation(stats, "leg_height", "leg height"),),
     )
 )

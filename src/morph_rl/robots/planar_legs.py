@@ -47,6 +47,21 @@ DEFAULT_FRACTION = 0.5
 LITRES_PER_M3 = 1000.0
 
 
+#: How the report's body table names the statistics of :meth:`PlanarLegs.volume_stats`.
+VOLUME_LABELS = (
+    BodyStat("limb_volume_pct", "limb volume (% of stock)"),
+    BodyStat("limb_volume", "limb volume (L; kg at 1000 kg/m³)", ".2f"),
+)
+
+
+def volume_annotation(stats: Mapping[str, Any], height_key: str, height_text: str) -> str:
+    """The first line below a drawn body: its limb volume and a leg height."""
+    return (
+        f"limb volume {float(stats['limb_volume_pct']):.0f} % · "
+        f"{height_text} {float(stats[height_key]):.2f} m"
+    )
+
+
 @dataclass(frozen=True)
 class Leg:
     """One leg: the prefix of its quantity names and the names of its MuJoCo elements.
@@ -115,6 +130,13 @@ class PlanarLegs:
         """The volume of all limb capsules (the torso excluded), in litres; at density 1000
         kg/m³ also their mass in kg."""
         return sum(self.leg_volume(body, leg) for leg in self.legs)
+
+    def volume_stats(self, body: Mapping[str, Any]) -> dict[str, Any]:
+        """``limb_volume`` (litres) and ``limb_volume_pct`` (% of the stock body's): the first
+        statistics of every planar walker (:data:`VOLUME_LABELS`)."""
+        volume = self.limb_volume(body)
+        stock = float(self.limb_volume(self.quantities))
+        return {"limb_volume": volume, "limb_volume_pct": 100.0 * volume / stock}
 
     @staticmethod
     def drop(sizes: Mapping[str, Any]) -> Any:

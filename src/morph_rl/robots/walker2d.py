@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from morph_rl.robots.base import BodyStat, register_robot
-from morph_rl.robots.planar_legs import Leg, PlanarLegs
+from morph_rl.robots.planar_legs import VOLUME_LABELS, Leg, PlanarLegs, volume_annotation
 
 #: gymnasium's walker2d_v5.xml: both legs the same, the thigh 0.45 m long and 0.05 m thick
 #: (radius), the leg 0.5 and 0.04, the foot 0.2 and 0.06, the ankle above the foot's heel.
@@ -36,17 +36,14 @@ PLAN = PlanarLegs(
     heel=0.0,
 )
 QUANTITIES = PLAN.quantities
-STOCK_LIMB_VOLUME = float(PLAN.limb_volume(QUANTITIES))
 
 
 def walker2d_stats(body: Mapping[str, Any]) -> dict[str, Any]:
     """Limb volume (litres, and % of stock), the shorter leg's height (m) and the asymmetry of
     a full Walker2d body."""
-    volume = PLAN.limb_volume(body)
     right, left = PLAN.leg_heights(body)
     return {
-        "limb_volume": volume,
-        "limb_volume_pct": 100.0 * volume / STOCK_LIMB_VOLUME,
+        **PLAN.volume_stats(body),
         "shorter_leg_height": np.minimum(right, left),
         "asymmetry": PLAN.asymmetry(body),
     }
@@ -62,8 +59,7 @@ WALKER2D = register_robot(
         solved_return=None,
         stats=walker2d_stats,
         stat_labels=(
-            BodyStat("limb_volume_pct", "limb volume (% of stock)"),
-            BodyStat("limb_volume", "limb volume (L; kg at 1000 kg/m³)", ".2f"),
+            *VOLUME_LABELS,
             BodyStat("shorter_leg_height", "shorter leg height (m)", ".3f"),
             BodyStat("asymmetry", "asymmetry ‖(v_l − v_r)/v_l‖", ".2f"),
         ),
@@ -73,8 +69,7 @@ WALKER2D = register_robot(
             "tall": "shorter_leg_height",
         },
         annotation=lambda stats: (
-            f"limb volume {float(stats['limb_volume_pct']):.0f} % · "
-            f"shorter leg {float(stats['shorter_leg_height']):.2f} m",
+            volume_annotation(stats, "shorter_leg_height", "shorter leg"),
             f"asymmetry {float(stats['asymmetry']):.2f}",
         ),
     )
