@@ -12,7 +12,13 @@ from torchrl.envs.utils import check_env_specs
 from morph_rl.augmentations import Augmentation
 from morph_rl.envs.gym_population import PopulationGymEnv, make_gym_population_env
 from morph_rl.envs.mujoco_bodies import EvolvableHopper
-from morph_rl.evaluation.rollout import RETURN_AS_FITNESS, RolloutSpec, evaluate_genomes
+from morph_rl.envs.population_base import PopulationEnvBase
+from morph_rl.evaluation.rollout import (
+    RETURN_AS_FITNESS,
+    FitnessRule,
+    RolloutSpec,
+    evaluate_genomes,
+)
 from morph_rl.genome import GenomeLayout
 from morph_rl.policy import MLPSpec, PopulationMLP
 from morph_rl.robots import get_robot
@@ -120,3 +126,13 @@ def test_a_fall_step_is_scaled_like_any_other():
     factor = aug.factor(body)
     assert factor < 1 and results.fell.any()
     np.testing.assert_allclose(results.returns, results.raw_returns * factor, rtol=1e-5)
+
+
+def test_a_population_env_that_cannot_end_episodes_early_refuses_a_training_time_limit(
+    monkeypatch,
+):
+    monkeypatch.delattr(PopulationEnvBase, "stop_slots")
+    rule = FitnessRule(fall_penalty=None, solved_bonus=0.0, max_episode_steps=10)
+    config = RolloutSpec(LAYOUT, num_slots=2, fitness_rule=rule)
+    with pytest.raises(ValueError, match=r"shaping.max_episode_steps=10: .*PopulationGymEnv"):
+        evaluate_genomes(config, population(2), np.arange(2)[:, None])

@@ -197,6 +197,12 @@ def rollout_claimed(
     (the other entries are left empty)."""
     seeds = np.asarray(seeds, dtype=np.int64)
     members, episodes = seeds.shape
+    if fitness_rule.max_episode_steps is not None and not hasattr(env.base_env, "stop_slots"):
+        raise ValueError(
+            f"shaping.max_episode_steps={fitness_rule.max_episode_steps}: the population env "
+            f"{type(env.base_env).__name__} cannot end an episode early (it has no stop_slots; "
+            "morph_rl.envs.population_base.PopulationEnvBase has)"
+        )
     n = env.batch_size[0]
     obs_dim = env.observation_spec["observation"].shape[-1]
     results = EpisodeResults.empty(members, episodes, obs_dim)

@@ -112,7 +112,9 @@ class Robot:
             the last are its learning-speed milestones).
         population_env: ``"module:function"`` making its TorchRL population env, called as
             ``f(num_slots, *, terrain, spec, augmentation, append_body_to_observation,
-            max_episode_steps, render_mode)``.
+            max_episode_steps, render_mode)``; its base env ends episodes early with
+            ``stop_slots`` (``shaping.max_episode_steps``; every
+            :class:`~morph_rl.envs.population_base.PopulationEnvBase` does).
         draw_body: ``draw_body(ax, body, title=None, *, color, show_stock, label_sizes,
             annotate, set_limits)``: one body to scale on matplotlib axes.
         body_extent: ``body_extent(body) -> (xmin, xmax, ymin, ymax)`` of a drawn body.
