@@ -21,12 +21,17 @@ from morph_rl.evaluation.rollout import evaluate_genomes
 from ..helpers import ROOT, compose_config, read_rows, run_train
 
 SIZES = {"hopper": "thigh_length", "walker2d": "left_thigh_length"}
+#: A MuJoCo run at debug=tiny (worker start-up, model compiles, a rendered video) took 5m47s
+#: wall on a 2-core machine whose cores two training runs held (the test niced).
+TIMEOUT = 600
 
 
 @pytest.fixture(scope="module")
 def hopper_run(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("hopper") / "run"
-    run_train("debug=tiny", "logger=csv", "robot=hopper", f"hydra.run.dir={run_dir}")
+    run_train(
+        "debug=tiny", "logger=csv", "robot=hopper", f"hydra.run.dir={run_dir}", timeout=TIMEOUT
+    )
     return run_dir
 
 
@@ -64,7 +69,7 @@ def test_walker2d_trains_end_to_end(tmp_path):
     run_dir = tmp_path / "run"
     run_train(
         "debug=tiny", "logger=csv", "robot=walker2d", "augmentation=symmetric",
-        "media.video=false", f"hydra.run.dir={run_dir}",
+        "media.video=false", f"hydra.run.dir={run_dir}", timeout=TIMEOUT,
     )  # fmt: skip
     rows = _check_run(run_dir, SIZES["walker2d"])
     assert math.isfinite(rows[-1]["body/mean/asymmetry"])
@@ -75,7 +80,7 @@ def test_hopper_run_is_evaluated_and_reported(hopper_run, tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "morph_rl.evaluate", str(hopper_run), "--episodes", "3",
          "--num-workers", "1", "--no-video"],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300, check=True,
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=TIMEOUT, check=True,
     )  # fmt: skip
     assert "solved (raw mean >= 3800): no" in proc.stdout
     result = json.loads((hopper_run / "evaluation" / "evaluation.json").read_text())
@@ -86,7 +91,7 @@ def test_hopper_run_is_evaluated_and_reported(hopper_run, tmp_path):
     out = tmp_path / "report"
     proc = subprocess.run(
         [sys.executable, "-m", "morph_rl.report", str(hopper_run), "--out", str(out)],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300, check=True,
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=TIMEOUT, check=True,
     )  # fmt: skip
     for name in ("fig4_bodies.png", "fig5_training_curves.png", "fig6_evolution_speed.png"):
         assert (out / name).stat().st_size > 1000
