@@ -341,7 +341,9 @@ def get_spec(
     specs = _SPECS.get(robot, {})
     if name not in specs:
         where = "" if robot == DEFAULT_ROBOT else f" for robot {robot!r}"
-        raise ValueError(f"unknown morphology {name!r}{where}; expected one of {sorted(specs)}")
+        raise ValueError(
+            f"name={name!r} is not a morphology{where}; expected one of {sorted(specs)}"
+        )
     return specs[name].with_mapping(mapping)
 
 
