@@ -81,7 +81,7 @@ BAD_TRAIN_INPUTS = [
     (["augmentation=symmetric", "augmentation.params.rho=-1"], "augmentation.params.rho=-1"),
     # names that must be registered, choices
     (["augmentation.name=wide"], "augmentation.name='wide' is not a registered augmentation"),
-    (["env.terrain=moon"], "env.terrain='moon'; expected one of"),
+    (["env.terrain=moon"], "env.terrain='moon' is not a terrain"),
     (["es.name=sgd"], "es.name='sgd'"),
     (["morphology.name=wings"], "morphology.name='wings' is not a morphology"),
     (["policy.activation=relu6"], "policy.activation='relu6'; expected one of"),

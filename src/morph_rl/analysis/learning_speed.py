@@ -42,6 +42,7 @@ RECIPE_KEYS = (
     "es.policy.learning_rate_decay",
     "es.policy.sigma_init",
     "es.weight_decay",
+    "es.options",
     "es.body.learning_rate",
     "es.body.sigma_init",
     "policy.hidden",
