@@ -78,7 +78,10 @@ def test_an_augmentation_that_makes_no_sense_for_a_robot_is_refused():
             ["robot=hopper", "env=bipedal"],
             r"env.terrain='bipedal' is not a terrain of robot 'hopper'",
         ),
-        (["robot=hopper", "morphology=legs"], r"name='legs' is not a morphology for robot 'hopper'"),
+        (
+            ["robot=hopper", "morphology=legs"],
+            r"name='legs' is not a morphology for robot 'hopper'",
+        ),
         (["morphology=limbs"], r"name='limbs' is not a morphology"),
         (["robot=walker2d", "stop_when_solved=true"], r"robot 'walker2d' has no solved score"),
         (["robot.name=ant"], r"robot: unknown robot 'ant'"),
