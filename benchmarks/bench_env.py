@@ -38,16 +38,16 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 import torch
 from common import (
     format_ratio,
+    length_summary,
     markdown_table,
     memory_kib,
     plain_episodes,
     plain_loop,
     population_parser,
-    ratio_rounds,
+    rounds_table,
     sample_population,
 )
 from gymnasium.envs.box2d.bipedal_walker import BipedalWalker
@@ -109,7 +109,6 @@ def run_env_benchmark(
     layout = GenomeLayout(MLPSpec(), LEGS)
     _, genomes, seeds = sample_population(layout, members, seed)
     episodes = record_actions(layout, genomes, seeds, max_episode_steps)
-    lengths = np.array([len(a) for a in episodes])
     paths = {
         "plain": lambda: plain_loop(layout, genomes, seeds, max_episode_steps),
         "ceiling": lambda: replay(episodes, seeds[:, 0]),
@@ -120,29 +119,15 @@ def run_env_benchmark(
         },
     }
     results = [{name: run() for name, run in paths.items()} for _ in range(rounds)]
-    table = {}
-    for name in paths:
-        sps = [r[name][0] / r[name][1] for r in results]
-        table[name] = {
-            "steps": results[0][name][0],
-            "steps_per_second": float(np.median(sps)),
-            "steps_per_second_rounds": sps,
-            "vs_plain": ratio_rounds(results, name, "plain"),
-            "vs_ceiling": ratio_rounds(results, name, "ceiling"),
-            "vs_stock_step_ceiling": ratio_rounds(results, name, "ceiling/stock-step"),
-        }
+    against = {"vs_plain": "plain", "vs_ceiling": "ceiling"}
+    table = rounds_table(results, against | {"vs_stock_step_ceiling": "ceiling/stock-step"})
     return {
         "members": members,
         "seed": seed,
         "rounds": rounds,
         "max_episode_steps": max_episode_steps,
         "cores": sorted(os.sched_getaffinity(0)),
-        "episode_lengths": {
-            "min": int(lengths.min()),
-            "median": int(np.median(lengths)),
-            "max": int(lengths.max()),
-            "total": int(lengths.sum()),
-        },
+        "episode_lengths": length_summary(episodes),
         "paths": table,
     }
 

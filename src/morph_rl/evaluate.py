@@ -3,7 +3,8 @@
 Evaluates the run's final or best genome over the **test** episode seeds (:mod:`morph_rl.seeds`:
 episodes no training, selection or stopping decision has seen) with the plain reward (no
 training fitness rule), prints mean +/- sample std of the augmented and the raw return, which genome
-was scored, and whether the task is solved (raw mean >= 300), and writes a picture of the body
+was scored, and whether the task is solved (raw mean >= the robot's solved score, the walker's
+300; ``null`` for a robot without one), and writes a picture of the body
 and an episode video into ``<run dir>/evaluation/`` (or ``--out``), with the numbers and every
 episode's return in ``evaluation.json``.
 
@@ -30,7 +31,6 @@ from morph_rl.evaluation.backends import BACKENDS, make_evaluator
 from morph_rl.evaluation.rollout import EpisodeResults
 from morph_rl.run_files import EVALUATION, EVALUATION_DIR, write_json
 from morph_rl.seeds import SeedSet, seed_set
-from morph_rl.task import SOLVED_RETURN
 from morph_rl.training.media import record_episode, save_body_picture
 
 #: Progress is reported after each of about this many batches of episodes.
@@ -67,6 +67,7 @@ def evaluate_run(
     cfg = load_run_config(run_dir)
     parts = build_run(cfg)
     rollout, layout = parts.rollout, parts.layout
+    solved_return = rollout.robot.solved_return
     checkpoint = load_checkpoint(run_dir)
     genome = saved_genome(run_dir, which, checkpoint)
     provenance = describe_genome(run_dir, which, checkpoint)
@@ -92,17 +93,22 @@ def evaluate_run(
         "return_std": _sample_std(augmented),
         "fall_fraction": float(results.fell.mean()),
         "raw_returns": [round(float(x), 4) for x in raw],
-        "solved": bool(raw.mean() >= SOLVED_RETURN),
+        "solved": None if solved_return is None else bool(raw.mean() >= solved_return),
+        "solved_return": solved_return,
         "body": body,
         "body_picture": str(
             save_body_picture(
-                body, out / f"body_{which}.png", title=f"{cfg.augmentation.name}: {scored}"
+                body,
+                out / f"body_{which}.png",
+                title=f"{cfg.augmentation.name}: {scored}",
+                robot=spec.robot,
             )
         ),
     }
     if video:
         path, _ = record_episode(rollout, genome, int(episode_seeds[0]), out / f"episode_{which}")
-        summary["video"] = str(path)
+        if path is not None:
+            summary["video"] = str(path)
     write_json(out / Path(EVALUATION).name, summary)
     return summary
 
@@ -243,7 +249,10 @@ def main(argv: list[str] | None = None) -> int:
     astd = "n/a" if s["return_std"] is None else f"{s['return_std']:.1f}"
     print(f"  raw return       {s['raw_return_mean']:8.1f} +/- {std} (sample std)")
     print(f"  augmented return {s['return_mean']:8.1f} +/- {astd}")
-    print(f"  solved (raw mean >= {SOLVED_RETURN:.0f}): {'yes' if s['solved'] else 'no'}")
+    if s["solved"] is None:
+        print("  solved: the robot has no solved score")
+    else:
+        print(f"  solved (raw mean >= {s['solved_return']:.0f}): {'yes' if s['solved'] else 'no'}")
     print(
         f"  body picture: {s['body_picture']}"
         + (f"\n  video: {s['video']}" if "video" in s else "")

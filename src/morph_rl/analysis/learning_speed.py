@@ -27,10 +27,12 @@ import numpy as np
 from morph_rl.analysis.runs import Run
 from morph_rl.analysis.summary import confirmed_solved, first_above, format_steps, to_jsonable
 
-#: Eval raw returns whose first crossing the table reports.
+#: The walker's eval raw returns whose first crossing the table reports (a robot's:
+#: :attr:`morph_rl.robots.Robot.milestones`).
 MILESTONES = (0.0, 200.0)
 #: Config keys that tell configurations apart (shown only where the runs differ in them).
 RECIPE_KEYS = (
+    "robot.name",
     "preset_name",
     "morphology.name",
     "augmentation.name",
@@ -40,6 +42,7 @@ RECIPE_KEYS = (
     "es.policy.learning_rate_decay",
     "es.policy.sigma_init",
     "es.weight_decay",
+    "es.options",
     "es.body.learning_rate",
     "es.body.sigma_init",
     "policy.hidden",
@@ -85,11 +88,23 @@ class Reached:
         return out
 
 
+#: What a run's config means by a key it predates (the key's behaviour before it existed).
+ABSENT_MEANS = {
+    "preset_name": "default",
+    "policy.obs_norm": False,
+    "shaping.action_cost": 0.0,
+}
+
+
 def recipe(run: Run, keys: Sequence[str] = RECIPE_KEYS) -> dict[str, Any]:
-    """The run's values of ``keys`` (``preset_name`` defaults to ``default``)."""
+    """The run's values of ``keys``; a key its config predates takes :data:`ABSENT_MEANS`
+    (``robot.name``: the walker)."""
     values = {key: run.cfg(key) for key in keys}
-    if values.get("preset_name") is None:
-        values["preset_name"] = "default"
+    for key, meaning in ABSENT_MEANS.items():
+        if key in values and values[key] is None:
+            values[key] = meaning
+    if "robot.name" in values and values["robot.name"] is None:
+        values["robot.name"] = run.robot_name  # runs from before there were robots
     return values
 
 
@@ -118,8 +133,13 @@ def test_score(run: Run) -> dict[str, Any] | None:
     }
 
 
-def learning_speed(runs: Sequence[Run]) -> list[dict[str, Any]]:
-    """One row per configuration (runs sorted by seed), as plain data."""
+def learning_speed(
+    runs: Sequence[Run], milestones: Sequence[float] | None = None
+) -> list[dict[str, Any]]:
+    """One row per configuration (runs sorted by seed), as plain data; ``milestones``: the eval
+    raw returns reported (default: the first run's robot's, the walker's 0 and 200)."""
+    if milestones is None:
+        milestones = runs[0].robot.milestones if runs else MILESTONES
     recipes = [recipe(run) for run in runs]
     varying = [k for k in RECIPE_KEYS if len({json.dumps(r[k]) for r in recipes}) > 1]
     groups: dict[str, list[Run]] = {}
@@ -129,7 +149,7 @@ def learning_speed(runs: Sequence[Run]) -> list[dict[str, Any]]:
     for label, members in groups.items():
         members.sort(key=lambda r: (r.seed is None, r.seed or 0))
         reached = {}
-        for level in MILESTONES:
+        for level in milestones:
             points = [first_above(run, level) for run in members]
             reached[f"eval>{level:g}"] = Reached(
                 [p[1] for p in points], [p[2] / 60 for p in points]
@@ -186,21 +206,28 @@ def _format_test(row: Mapping[str, Any]) -> str:
 
 def learning_speed_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """The table as markdown, with how to read it."""
+    levels = [k for k in rows[0]["reached"] if k.startswith("eval>")] if rows else []
     header = ["configuration", "seeds"]
-    header += [f"env steps to eval > {level:g}" for level in MILESTONES]
-    header += ["env steps to a confirmed solve", "final test score (raw)"]
+    header += [f"env steps to eval > {level.removeprefix('eval>')}" for level in levels]
+    header += ["env steps to a confirmed solve", "env steps trained", "final test score (raw)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for row in rows:
         cells = [row["configuration"], ", ".join(str(s) for s in row["seeds"])]
-        cells += [_format_reached(row["reached"][f"eval>{level:g}"]) for level in MILESTONES]
-        cells += [_format_reached(row["reached"]["solved"]), _format_test(row)]
+        cells += [
+            _format_reached(row["reached"][level]) if level in row["reached"] else "—"
+            for level in levels
+        ]
+        trained = ", ".join(format_steps(steps) for steps in row["env_steps_done"])
+        cells += [_format_reached(row["reached"]["solved"]), trained, _format_test(row)]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
         "Env steps: training env steps when the distribution-mean genome first scored a raw "
         "return above the level on the eval seeds, and when the solved check that stopped the "
         "run passed; median (min-max; k of n runs that got there), then the training minutes "
-        "at that point (the run's own `time/wall`, on the back-end it ran on). Final test "
+        "at that point (the run's own `time/wall`, on the back-end it ran on). Env steps "
+        "trained: each run's last logged generation, in seed order (the budget a 'not "
+        "reached' stands for). Final test "
         "score: raw return over test episodes (seeds no training, selection or stopping "
         "decision saw) of the genome named, mean ± sample std over seeds (ddof = 1), then each "
         "seed's value.",
