@@ -86,6 +86,8 @@ BAD_TRAIN_INPUTS = [
     (["augmentation=symmetric", "augmentation.params.rho=-1"], "augmentation.params.rho=-1"),
     # names that must be registered, choices
     (["augmentation.name=wide"], "augmentation.name='wide' is not a registered augmentation"),
+    (["robot.name=wings"], "robot.name='wings' is not a registered robot; expected one of"),
+    (["robot=hoppr"], "robot=hoppr is not an option of robot; did you mean hopper?"),
     (["env.terrain=moon"], "env.terrain='moon' is not a terrain"),
     (["es.name=sgd"], "es.name='sgd'"),
     (["morphology.name=wings"], "morphology.name='wings' is not a morphology"),
@@ -94,6 +96,7 @@ BAD_TRAIN_INPUTS = [
     (["evaluator.backend=cloud"], "evaluator.backend='cloud'; expected one of"),
     (["+morphology.bounds.nosuch=[1,2]"], "morphology.bounds names ['nosuch']"),
     (["augmentation.module=no_such_module"], "augmentation.module='no_such_module' cannot"),
+    (["robot.module=no_such_module"], "robot.module='no_such_module' cannot be imported"),
     # bad combinations
     (["policy.obs_norm=true", "morphology.evolve=body"], "policy.obs_norm=True needs evolving"),
     (["morphology.evolve=body"], "morphology.policy_from=None; expected a run directory"),

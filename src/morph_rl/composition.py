@@ -20,6 +20,7 @@ its value: ``"<key>=<value> must be ...; expected ..."``.
 from __future__ import annotations
 
 import difflib
+import importlib
 import itertools
 import math
 import re
@@ -140,9 +141,16 @@ def _build_run(cfg: Config) -> RunParts:
 
 
 def run_robot(cfg: Config) -> Robot:
-    """The robot of a config (``robot.name``, its ``robot.module`` imported first)."""
+    """The robot of a config (``robot.name``, its ``robot.module`` imported first: a module
+    that cannot be imported is refused even where the robot is a built-in one)."""
+    module = cfg.robot.module
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as err:
+            raise ValueError(f"robot.module={module!r} cannot be imported: {err}") from err
     with _named("robot"):
-        return get_robot(cfg.robot.name, cfg.robot.module)
+        return get_robot(cfg.robot.name, module)
 
 
 def probe_bodies(layout: GenomeLayout) -> dict[str, dict[str, float]]:

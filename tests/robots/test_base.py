@@ -20,7 +20,7 @@ ROBOTS = ("bipedal_walker", "hopper", "walker2d")
 
 def test_the_built_in_robots_are_registered():
     assert set(ROBOTS) <= set(available_robots())
-    with pytest.raises(ValueError, match="unknown robot 'ant'"):
+    with pytest.raises(ValueError, match="name='ant' is not a registered robot"):
         get_robot("ant")
 
 
@@ -84,7 +84,7 @@ def test_an_augmentation_that_makes_no_sense_for_a_robot_is_refused():
         ),
         (["morphology=limbs"], r"name='limbs' is not a morphology"),
         (["robot=walker2d", "stop_when_solved=true"], r"robot 'walker2d' has no solved score"),
-        (["robot.name=ant"], r"robot: unknown robot 'ant'"),
+        (["robot.name=ant"], r"robot.name='ant' is not a registered robot"),
     ],
 )
 def test_a_config_that_does_not_fit_its_robot_is_refused(overrides, match):

@@ -277,7 +277,9 @@ def get_robot(name: str | None = None, module: str | None = None) -> Robot:
         except ImportError as err:
             raise ValueError(f"module={module!r} cannot be imported: {err}") from err
     if name not in _ROBOTS:
-        raise ValueError(f"unknown robot {name!r}; expected one of {available_robots()}")
+        raise ValueError(
+            f"name={name!r} is not a registered robot; expected one of {available_robots()}"
+        )
     return _ROBOTS[name]
 
 
