@@ -1,7 +1,7 @@
 # @package _global_
 # The learning-speed benchmark (issue #11): the fast preset with free legs and with the original
 # body, on seeds the preset was not chosen on, each run to a confirmed solve or the cap:
-#   python -m morph_rl.study learning_speed --jobs 2 --publish results/learning_speed
+#   python -m morph_rl.study learning_speed --jobs 2 --publish results/learning_speed/fast
 # (two serial runs side by side, one core each, then 100 test episodes of each run's best_eval
 # genome and the report with its learning_speed.md table). Ha's recipe on the same task:
 #   python -m morph_rl.study learning_speed preset=ha2019 ...
