@@ -299,7 +299,9 @@ def _stat(stats: Mapping[str, Any], fmt: str = ".1f", steps: bool = False) -> st
     show = (
         (lambda v: "never" if v is None else format_steps(v)) if steps else (lambda v: _num(v, fmt))
     )
-    values = ", ".join(show(v) if v is not None else "never" for v in stats["values"])
+    # a missing milestone was never reached; a missing value (a test score) was not measured
+    missing = "never" if steps else "-"
+    values = ", ".join(show(v) if v is not None else missing for v in stats["values"])
     if not stats["n"]:
         return f"none (n={len(stats['values'])})"
     spread = "" if stats["std"] is None else f" ± {show(stats['std'])}"
@@ -426,7 +428,8 @@ def findings_markdown(result: Mapping[str, Any]) -> str:
             "## F5: free co-design against the original body",
             "",
             "Test score: raw return of each run's `best_eval` genome over its long evaluation on "
-            "the test seeds (Ha 2019: 359 with evolved legs, 347 with the original body).",
+            "the test seeds (Ha 2019: 359 with evolved legs, 347 with the original body); -: a run "
+            "not scored yet.",
             "",
             "| group | test score | original body | test score | p | verdict (above) |",
             "|---|---|---|---|---|---|",
