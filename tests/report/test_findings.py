@@ -64,7 +64,9 @@ def test_f5_sets_the_evolved_bodies_test_scores_against_the_original_body(tmp_pa
     f5 = next(g["F5"] for g in findings(runs)["groups"].values() if "F5" in g)
     assert f5["original"]["n"] == 2 and f5["verdict"] == "too few runs"
     # a run not scored yet is shown as such, not as one that never got there
-    (row,) = [line for line in findings_markdown(findings(runs)).splitlines() if "340.0, 338.0" in line]
+    (row,) = [
+        line for line in findings_markdown(findings(runs)).splitlines() if "340.0, 338.0" in line
+    ]
     assert "n=2: -, 340.0, 338.0" in row and "never" not in row
 
 

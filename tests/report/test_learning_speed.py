@@ -32,6 +32,7 @@ def _finish(run, preset: str, solved_generation: int | None, test_score: float |
             "episodes": 100,
             "raw_return_mean": test_score,
             "raw_return_std": 5.0,
+            "fall_fraction": 0.04,
         }
         (run.path / "evaluation" / "evaluation.json").write_text(json.dumps(evaluation))
 
@@ -82,5 +83,9 @@ def test_the_markdown_names_the_genome_and_the_test_episodes(two_presets, tmp_pa
     assert "not reached" not in text.split("preset=slow")[1].split("\n")[0]
     assert "genome best_eval (mean)" in text and "100 test episodes" in text
     assert "(2/3)" in text or "2/3" in text
+    # beside the test score, each seed's falls and the check that stopped it as solved
+    fast = text.split("| preset=fast |")[1].split("\n")[0]
+    assert "0: 300.0 (4% falls), 1: 301.0 (4% falls), 2: -" in fast
+    assert "| 0: 310.0, 1: 310.0, 2: - |" in fast
     data = json.loads(js.read_text())  # strict JSON: NaN written as null
     assert data[0]["reached"]["solved"]["env_steps"][2] is None

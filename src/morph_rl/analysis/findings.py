@@ -429,7 +429,7 @@ def findings_markdown(result: Mapping[str, Any]) -> str:
             "",
             "Test score: raw return of each run's `best_eval` genome over its long evaluation on "
             "the test seeds (Ha 2019: 359 with evolved legs, 347 with the original body); -: a run "
-            "not scored yet.",
+            "without a test score.",
             "",
             "| group | test score | original body | test score | p | verdict (above) |",
             "|---|---|---|---|---|---|",

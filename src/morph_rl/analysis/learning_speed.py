@@ -182,6 +182,10 @@ def learning_speed(
                 "runs": [str(run.path) for run in members],
                 "env_steps_done": [run.env_steps for run in members],
                 "reached": reached,
+                "check": [
+                    None if math.isnan(c["raw_return_mean"]) else c["raw_return_mean"]
+                    for c in solved
+                ],
                 "test": tests,
                 "test_mean": float(scores[ok].mean()) if ok.any() else None,
                 "test_std": float(scores[ok].std(ddof=1)) if ok.sum() > 1 else None,
@@ -201,12 +205,27 @@ def _format_reached(stats: Mapping[str, Any]) -> str:
     return text
 
 
+def _falls(test: Mapping[str, Any]) -> str:
+    falls = test.get("fall_fraction", math.nan)
+    return "" if math.isnan(falls) else f" ({falls:.0%} falls)"
+
+
+def _format_check(row: Mapping[str, Any]) -> str:
+    checks = row.get("check") or []
+    if not any(c is not None for c in checks):
+        return "-"
+    return ", ".join(
+        f"{seed}: {c:.1f}" if c is not None else f"{seed}: -"
+        for seed, c in zip(row["seeds"], checks, strict=True)
+    )
+
+
 def _format_test(row: Mapping[str, Any]) -> str:
     tests = [t for t in row["test"] if t]
     if not tests:
         return "not evaluated"
     per_seed = ", ".join(
-        f"{seed}: {t['raw_return_mean']:.1f}" if t else f"{seed}: -"
+        f"{seed}: {t['raw_return_mean']:.1f}{_falls(t)}" if t else f"{seed}: -"
         for seed, t in zip(row["seeds"], row["test"], strict=True)
     )
     std = "" if row["test_std"] is None else f" ± {row['test_std']:.1f}"
@@ -223,7 +242,8 @@ def learning_speed_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     levels = [k for k in rows[0]["reached"] if k.startswith("eval>")] if rows else []
     header = ["configuration", "seeds"]
     header += [f"env steps to eval > {level.removeprefix('eval>')}" for level in levels]
-    header += ["env steps to a confirmed solve", "env steps trained", "final test score (raw)"]
+    header += ["env steps to a confirmed solve", "solved check score (raw)"]
+    header += ["env steps trained", "final test score (raw)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for row in rows:
         cells = [row["configuration"], ", ".join(str(s) for s in row["seeds"])]
@@ -232,7 +252,8 @@ def learning_speed_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
             for level in levels
         ]
         trained = ", ".join(format_steps(steps) for steps in row["env_steps_done"])
-        cells += [_format_reached(row["reached"]["solved"]), trained, _format_test(row)]
+        cells += [_format_reached(row["reached"]["solved"]), _format_check(row)]
+        cells += [trained, _format_test(row)]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
@@ -241,10 +262,11 @@ def learning_speed_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
         "run passed; median (min-max; k of n runs that got there), then the training minutes "
         "at that point (the run's own `time/wall`, on the back-end it ran on). Env steps "
         "trained: each run's last logged generation, in seed order (the budget a 'not "
-        "reached' stands for). Final test "
+        "reached' stands for). Solved check score: the raw return over the check's episodes "
+        "that stopped each run as solved, in seed order. Final test "
         "score: raw return over test episodes (seeds no training, selection or stopping "
         "decision saw) of the genome named, mean ± sample std over seeds (ddof = 1), then each "
-        "seed's value.",
+        "seed's value and its episodes' fall fraction.",
     ]
     return "\n".join(lines) + "\n"
 
