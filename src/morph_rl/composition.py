@@ -311,6 +311,7 @@ def _check_schedule(cfg: Config) -> None:
     _at_least("eval.episodes", cfg.eval.episodes, 1)
     _at_least("eval.seed", cfg.eval.seed, 0)
     _at_least("eval.solved_check_episodes", cfg.eval.solved_check_episodes, 0)
+    _at_least("eval.solved_check_margin", cfg.eval.solved_check_margin, 0)
     _at_least("checkpoint.every", cfg.checkpoint.every, 1)
     _at_least("media.every", cfg.media.every, 0)
     _at_least("media.video_max_steps", cfg.media.video_max_steps, 1)

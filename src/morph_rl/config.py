@@ -190,6 +190,9 @@ class EvalConfig:
     # genome (the check seeds of morph_rl.seeds, never the test seeds) before the run stops;
     # 0: no check
     solved_check_episodes: int = 100
+    # the check passes only if its mean less this many standard errors of that mean is still
+    # >= the solved score (2: about the lower end of a 95 % interval); 0: the mean decides
+    solved_check_margin: float = 0.0
 
 
 @dataclass

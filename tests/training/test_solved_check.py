@@ -17,9 +17,11 @@ class ScriptedEvaluator:
     """Scores every genome ``eval_score`` on the eval seeds and ``check_score`` on the long
     check's seeds (told apart by their number), and records what it was asked."""
 
-    def __init__(self, eval_score: float, check_score: float, check_episodes: int) -> None:
+    def __init__(
+        self, eval_score: float, check_score: float, check_episodes: int, check_spread: float = 0.0
+    ) -> None:
         self.eval_score, self.check_score = eval_score, check_score
-        self.check_episodes = check_episodes
+        self.check_episodes, self.check_spread = check_episodes, check_spread
         self.calls: list[tuple[np.ndarray, np.ndarray]] = []
 
     def evaluate(self, genomes, seeds, fitness_rule=None) -> EpisodeResults:
@@ -27,6 +29,9 @@ class ScriptedEvaluator:
         results = EpisodeResults.empty(*np.shape(seeds), 24)
         check = len(seeds) == self.check_episodes
         results.raw_returns[:] = results.returns[:] = self.check_score if check else self.eval_score
+        if check:  # half the episodes above the mean by the spread, half below
+            signs = np.where(np.arange(len(seeds)) % 2 == 0, 1.0, -1.0)[:, None]
+            results.raw_returns[:] += signs * self.check_spread
         results.lengths[:] = 1600
         return results
 
@@ -64,6 +69,24 @@ def test_an_eval_above_300_stops_the_run_only_if_the_long_check_agrees(
         assert trainer.state.solved is None
 
 
+@pytest.mark.parametrize("check_score, solved", [(312.0, True), (308.0, False)])
+def test_a_margin_asks_the_check_to_clear_300_by_its_standard_errors(
+    tmp_path, check_score, solved
+):
+    # 100 episodes at the mean +- 50: sample std 50.25, standard error 5.03, two of them 10.05
+    trainer = make_trainer(tmp_path, "eval.solved_check_margin=2")
+    evaluator = ScriptedEvaluator(350.0, check_score, check_episodes=100, check_spread=50.0)
+    metrics = trainer.evaluate(evaluator)
+    bound = check_score - 2 * 50.0 * np.sqrt(100 / 99) / 10
+    assert metrics["eval/solved_check/raw_return_mean"] == pytest.approx(check_score)
+    assert metrics["eval/solved_check/lower_bound"] == pytest.approx(bound)
+    assert (trainer.stop_reason() == "solved") is solved
+    # without the margin both pass
+    plain = make_trainer(tmp_path / "plain")
+    plain.evaluate(ScriptedEvaluator(350.0, check_score, check_episodes=100, check_spread=50.0))
+    assert plain.stop_reason() == "solved"
+
+
 def test_below_300_there_is_no_check(tmp_path):
     trainer = make_trainer(tmp_path)
     evaluator = ScriptedEvaluator(299.0, 400.0, check_episodes=100)
@@ -80,6 +103,12 @@ def test_without_a_check_the_eval_decides(tmp_path):
     assert len(evaluator.calls) == 1
     assert trainer.stop_reason() == "solved"
     assert trainer.state.solved["episodes"] == trainer.cfg.eval.episodes
+
+
+def test_a_negative_margin_is_refused():
+    cfg = compose_config("debug=tiny", "eval.solved_check_margin=-1")
+    with pytest.raises(ValueError, match="eval.solved_check_margin=-1.0 must be >= 0"):
+        build_run(cfg)
 
 
 def test_a_negative_check_length_is_refused():

@@ -254,8 +254,11 @@ class Trainer:
         if self.cfg.stop_when_solved:
             episodes = self.cfg.eval.solved_check_episodes
             threshold = self.parts.rollout.robot.solved_return
+            margin = self.cfg.eval.solved_check_margin
             metrics.update(
-                check_solved(evaluator, candidates, scores, self.state, episodes, e, threshold)
+                check_solved(
+                    evaluator, candidates, scores, self.state, episodes, e, threshold, margin
+                )
             )
         best = self.state.best_eval  # None until an evaluation scores a finite return
         metrics["eval/best_score"] = math.nan if best is None else best["raw_return_mean"]

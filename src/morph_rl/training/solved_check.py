@@ -24,11 +24,16 @@ def check_solved(
     episodes: int,
     eval_episodes: int,
     threshold: float,
+    margin: float = 0.0,
 ) -> dict[str, float]:
     """Whether this evaluation solved the task: its top genome scored >= ``threshold`` (the
     robot's solved score) on the eval seeds and then, over ``episodes``
-    episodes on the check seeds (:mod:`morph_rl.seeds`), still >= ``threshold`` (without a
-    check, ``episodes=0``, the eval decides).
+    episodes on the check seeds (:mod:`morph_rl.seeds`), still >= ``threshold``, less ``margin``
+    standard errors of the check's mean (without a check, ``episodes=0``, the eval decides).
+
+    A genome stopped at the first check its mean passes is, on fresh episodes, about as likely
+    to score below ``threshold`` as above it when its true mean sits near ``threshold``; the
+    margin asks the check to clear it by more than its own noise.
 
     A genome that passes is recorded in ``state.solved`` and becomes ``best_eval``, so the
     run's final test (``python -m morph_rl.evaluate``, on test seeds neither the eval nor the
@@ -42,6 +47,7 @@ def check_solved(
         episodes: ``eval.solved_check_episodes``.
         eval_episodes: ``eval.episodes`` (recorded as the check's length without a check).
         threshold: the raw return that counts as solved.
+        margin: ``eval.solved_check_margin``, in standard errors of the check's mean.
 
     Returns:
         The check's metrics (none when no genome reached 300).
@@ -52,24 +58,30 @@ def check_solved(
     name = max(finite, key=finite.get)
     genome = candidates[name]
     metrics = {}
-    score = finite[name]
+    score = bound = finite[name]
     if episodes:
         results = evaluate_one_genome(evaluator, genome.numpy(), check_seeds(episodes))
         raw = results.raw_returns[:, 0]
         score = float(raw.mean())
+        spread = float(raw.std(ddof=1)) if episodes > 1 else 0.0
+        bound = score - margin * spread / math.sqrt(episodes)
         metrics = {
             "eval/solved_check/raw_return_mean": score,
             "eval/solved_check/raw_return_std": float(raw.std()),
             "eval/solved_check/fall_fraction": float(results.fell.mean()),
         }
+        if margin:
+            metrics["eval/solved_check/lower_bound"] = bound
     log.info(
         "generation %d: %s genome scored %.1f on the eval seeds; %s",
         state.generation,
         name,
         finite[name],
-        f"{score:.1f} over {episodes} episodes" if episodes else "no check",
+        f"{score:.1f} over {episodes} episodes (less the margin: {bound:.1f})"
+        if episodes
+        else "no check",
     )
-    if score >= threshold:
+    if bound >= threshold:
         state.solved = {
             "generation": state.generation,
             "which": name,
