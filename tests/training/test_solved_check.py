@@ -70,9 +70,7 @@ def test_an_eval_above_300_stops_the_run_only_if_the_long_check_agrees(
 
 
 @pytest.mark.parametrize("check_score, solved", [(312.0, True), (308.0, False)])
-def test_a_margin_asks_the_check_to_clear_300_by_its_standard_errors(
-    tmp_path, check_score, solved
-):
+def test_a_margin_asks_the_check_to_clear_300_by_its_standard_errors(tmp_path, check_score, solved):
     # 100 episodes at the mean +- 50: sample std 50.25, standard error 5.03, two of them 10.05
     trainer = make_trainer(tmp_path, "eval.solved_check_margin=2")
     evaluator = ScriptedEvaluator(350.0, check_score, check_episodes=100, check_spread=50.0)
