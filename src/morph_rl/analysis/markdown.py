@@ -71,7 +71,8 @@ def _confirmed_lines(summary: Mapping[str, Any]) -> list[str]:
     note = (
         "`stop_when_solved`: the first evaluation whose top genome scored >= "
         f"{threshold_text(summary['solved_threshold'])} on the eval seeds and again over the "
-        "check's episodes (the seeds of `python -m morph_rl.evaluate`)."
+        "check's episodes (the check seeds of `morph_rl.seeds`, never a test seed; runs from "
+        "before the seed sets checked on the seeds `morph_rl.evaluate` had then)."
     )
     return ["## Stopped as solved", "", *_table(header, rows), "", note, ""]
 
