@@ -3,7 +3,7 @@
 Usage::
 
     python -m morph_rl.report outputs/multirun/2025-01-01/12-00-00 [more run or sweep dirs]
-        [--out REPORT_DIR] [--solved SCORE]
+        [--out REPORT_DIR] [--solved SCORE] [--milestones RETURN ...]
 
 Writes ``fig4_bodies.png``, ``fig5_training_curves.png``, ``fig6_evolution_speed.png``,
 ``summary.md`` and ``summary.json``, and the learning-speed table (``learning_speed.md`` and
@@ -73,11 +73,13 @@ def write_report(
     out_dir: str | Path | None = None,
     *,
     solved: float | None = None,
+    milestones: Sequence[float] | None = None,
 ) -> Report:
     """Load every run under ``paths`` and write the figures and the summary into ``out_dir``.
 
     ``solved``: the raw return that counts as solved; ``None``: the robot's solved score (the
-    first run's robot), none for a robot without one.
+    first run's robot), none for a robot without one. ``milestones``: the eval raw returns the
+    learning-speed table reports (``None``: the robot's, the walker's 0 and 200).
 
     Raises:
         FileNotFoundError: a path does not exist.
@@ -91,6 +93,9 @@ def write_report(
         raise ValueError(
             f"solved={solved} must be a finite number (left out: the robot's solved score)"
         )
+    bad = [m for m in milestones or () if not math.isfinite(m)]
+    if bad:
+        raise ValueError(f"milestones={bad[0]} must be a finite number (a raw eval return)")
     for path in paths:
         if not Path(path).is_dir():
             raise FileNotFoundError(f"no such directory: {path}")
@@ -117,7 +122,9 @@ def write_report(
     plot_evolution_speed(runs, files["fig6"])
     summary = summarize(runs, skipped, threshold=solved)
     files["summary_md"], files["summary_json"] = write_summary(summary, out)
-    files["learning_speed_md"], files["learning_speed_json"] = write_learning_speed(runs, out)
+    files["learning_speed_md"], files["learning_speed_json"] = write_learning_speed(
+        runs, out, milestones
+    )
     files["findings_md"], files["findings_json"] = write_findings(runs, out)
     return Report(out, files, summary, runs, skipped)
 
@@ -139,6 +146,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="raw evaluation return that counts as solved (default: the robot's solved score)",
     )
+    parser.add_argument(
+        "--milestones",
+        type=float,
+        nargs="+",
+        default=None,
+        help="eval raw returns for the learning-speed table (default: the robot's, e.g. 0 200)",
+    )
     parser.add_argument("-q", "--quiet", action="store_true", help="print only where it wrote")
     return parser
 
@@ -150,10 +164,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         args = build_parser().parse_args(argv)
-        report = write_report(args.dirs, args.out, solved=args.solved)
+        report = write_report(args.dirs, args.out, solved=args.solved, milestones=args.milestones)
     except (FileNotFoundError, ValueError) as err:  # NoRunsError too
         message = " ".join(str(err).split())
-        for name, option in (("out_dir=", "--out="), ("solved=", "--solved=")):
+        for name, option in (
+            ("out_dir=", "--out="),
+            ("solved=", "--solved="),
+            ("milestones=", "--milestones="),
+        ):
             if message.startswith(name):
                 message = option + message[len(name) :]
         print(f"error: {message}", file=sys.stderr)

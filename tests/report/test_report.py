@@ -284,3 +284,16 @@ def test_no_stopped_as_solved_section_without_such_runs(report):
     _, summary, markdown = report
     assert "## Stopped as solved" not in markdown
     assert all(g["confirmed_solved"]["n_reached"] == 0 for g in summary["groups"].values())
+
+
+def test_the_learning_speed_table_takes_other_milestones(clean_sweep, tmp_path, capsys):
+    out = tmp_path / "levels"
+    assert main([str(clean_sweep.path), "--out", str(out), "--milestones", "50", "150", "-q"]) == 0
+    header = (out / "learning_speed.md").read_text().splitlines()[2]
+    assert "env steps to eval > 50 |" in header and "env steps to eval > 150 |" in header
+    assert "eval > 200" not in header
+    assert main([str(clean_sweep.path), "--out", str(out), "--milestones", "nan"]) == 2
+    assert (
+        capsys.readouterr().err
+        == "error: --milestones=nan must be a finite number (a raw eval return)\n"
+    )

@@ -271,12 +271,14 @@ def learning_speed_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_learning_speed(runs: Sequence[Run], out_dir: str | Path) -> tuple[Path, Path]:
+def write_learning_speed(
+    runs: Sequence[Run], out_dir: str | Path, milestones: Sequence[float] | None = None
+) -> tuple[Path, Path]:
     """Write ``learning_speed.md`` and ``learning_speed.json`` (the runs' paths relative to
-    ``out_dir``) into ``out_dir``."""
+    ``out_dir``) into ``out_dir``; ``milestones`` as in :func:`learning_speed`."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rows = learning_speed(runs)
+    rows = learning_speed(runs, milestones)
     md, js = out / "learning_speed.md", out / "learning_speed.json"
     md.write_text("# Learning speed\n\n" + learning_speed_markdown(rows))
     js.write_text(json.dumps(relative_paths(to_jsonable(rows), out), indent=2) + "\n")
