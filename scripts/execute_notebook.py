@@ -21,6 +21,27 @@ import nbformat
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "analysis.ipynb"
 
 
+def execute(notebook, sweep: Path, timeout: int = 600):
+    """Run ``notebook`` (an ``nbformat`` notebook, in place) from ``notebooks/`` with
+    ``MORPH_RL_SWEEP_DIR`` set to ``sweep`` for its kernel only; returns it."""
+    before = os.environ.get("MORPH_RL_SWEEP_DIR")
+    os.environ["MORPH_RL_SWEEP_DIR"] = str(sweep)  # the kernel inherits it when it starts
+    try:
+        client = nbclient.NotebookClient(
+            notebook,
+            timeout=timeout,
+            kernel_name="python3",
+            resources={"metadata": {"path": str(NOTEBOOK.parent)}},
+        )
+        client.execute()
+    finally:
+        if before is None:
+            os.environ.pop("MORPH_RL_SWEEP_DIR", None)
+        else:
+            os.environ["MORPH_RL_SWEEP_DIR"] = before
+    return notebook
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("sweep", type=Path, help="a sweep or run directory, or a folder above them")
@@ -31,15 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.sweep.is_dir():
         parser.error(f"sweep {str(args.sweep)!r} is not a directory; expected a sweep directory")
     out = args.out or args.sweep / "report" / "analysis.ipynb"
-    notebook = nbformat.read(NOTEBOOK, as_version=4)
-    os.environ["MORPH_RL_SWEEP_DIR"] = str(args.sweep.resolve())
-    client = nbclient.NotebookClient(
-        notebook,
-        timeout=600,
-        kernel_name="python3",
-        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
-    )
-    client.execute()
+    notebook = execute(nbformat.read(NOTEBOOK, as_version=4), args.sweep.resolve())
     # the sweep as the reader's clone names it, not as this machine does
     for cell in notebook.cells:
         for output in cell.get("outputs", []):
