@@ -1,11 +1,14 @@
 # @package _global_
 # The solving preset on seeds it was not chosen on (issue #20): preset=ars_linear with free legs
-# (seeds 20-22) and with the original body, each run to a confirmed solve or 36M env steps (the
-# issue's ceiling for any seed; the target is a median of at most 25M):
-#   python -m morph_rl.study solve_confirm morphology=legs --jobs 2 --publish results/learning_speed/ars_linear
-#   python -m morph_rl.study solve_confirm morphology=fixed seed=20 --jobs 1 --publish results/learning_speed/ars_linear
+# and with the original body, each run to a confirmed solve or 36M env steps (the issue's
+# ceiling for any seed; the target is a median of at most 25M):
+#   python -m morph_rl.study solve_confirm morphology=legs --jobs 2 --publish results/learning_speed/ars_linear_margin2
+#   python -m morph_rl.study solve_confirm morphology=fixed seed=23,24 --jobs 2 --publish results/learning_speed/ars_linear_margin2_fixed
 # (serial runs, one core each, then 100 test episodes of each run's best_eval genome and the
-# report with its learning_speed.md table).
+# report with its learning_speed.md table). Seeds 23-25 confirm the preset as it is, with its
+# solved-check margin of 2; the first confirmation (seeds 20-22, results/learning_speed/ars_linear/)
+# ran before the margin, on the plain check:
+#   python -m morph_rl.study solve_confirm morphology=legs seed=20,21,22 eval.solved_check_margin=0 --jobs 2 --publish results/learning_speed/ars_linear
 defaults:
   - override /preset: ars_linear
   - override /evaluator: serial
@@ -23,4 +26,4 @@ hydra:
   sweeper:
     params:
       morphology: legs,fixed
-      seed: 20,21,22
+      seed: 23,24,25

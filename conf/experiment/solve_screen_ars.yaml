@@ -15,6 +15,7 @@ tags: [learning_speed, solve_screen]
 eval:
   every: 10
   episodes: 16
+  solved_check_margin: 0.0  # the plain check it was screened on (the preset's margin came later)
 media:
   video: false
 hydra:

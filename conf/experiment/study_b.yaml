@@ -26,6 +26,7 @@ tags: [study_b]
 eval:
   every: 10
   episodes: 16
+  solved_check_margin: 0.0  # the plain check it ran on (the preset's margin of 2 came after it)
 hydra:
   sweeper:
     params:

@@ -48,6 +48,19 @@ def test_ars_linear_is_ars_over_a_linear_policy_on_the_fast_rule():
     assert cfg.env == fast.env and cfg.morphology == fast.morphology
 
 
+def test_ars_linear_alone_asks_its_solved_check_for_a_margin_of_two_standard_errors():
+    assert compose_config("preset=ars_linear").eval.solved_check_margin == 2.0
+    for preset in ("ha2019", "fast"):
+        assert compose_config(f"preset={preset}").eval.solved_check_margin == 0.0
+
+
+@pytest.mark.parametrize("experiment", ["study_b", "solve_screen_ars"])
+def test_the_studies_run_before_the_margin_keep_the_plain_check(experiment):
+    """Their published runs stopped on the plain check: resuming them must not change it."""
+    cfg = compose_config(f"experiment={experiment}")
+    assert cfg.preset_name == "ars_linear" and cfg.eval.solved_check_margin == 0.0
+
+
 @pytest.mark.parametrize(("population", "top"), [(64, 16), (32, 8), (8, 2)])
 def test_ars_linear_keeps_the_top_half_of_its_directions_at_any_population(population, top):
     cfg = compose_config("preset=ars_linear", f"es.population_size={population}")
@@ -64,9 +77,14 @@ def test_floordiv_refuses_what_is_not_a_count():
 
 
 def test_the_solve_confirm_experiment_runs_ars_linear_serially_to_the_ceiling():
+    from morph_rl.study import study_grid
+
     cfg = compose_config("experiment=solve_confirm")
     assert cfg.preset_name == "ars_linear" and cfg.stop_when_solved
     assert cfg.evaluator.backend == "serial" and cfg.max_env_steps == 36_000_000
+    assert cfg.eval.solved_check_margin == 2.0
+    points, _ = study_grid("solve_confirm", ["morphology=legs"])
+    assert sorted(p["seed"] for p in points) == ["23", "24", "25"]
 
 
 @pytest.mark.parametrize("robot", ["hopper", "walker2d"])
