@@ -295,3 +295,28 @@ def test_each_group_s_best_test_score_gives_the_published_video(tmp_path):
     dest = publish(runs, tmp_path / "study", tmp_path / "results", "python -m morph_rl.study x")
     assert (dest / "videos" / "augmentation-free.mp4").read_bytes() == b"310.0"
     assert (dest / "videos" / "augmentation-small.mp4").read_bytes() == b"290.0"
+
+
+def test_a_failed_evaluation_is_named_and_the_other_runs_are_still_scored(tmp_path, monkeypatch):
+    import sys
+
+    from morph_rl import study
+
+    runs = []
+    for seed in ("0", "1"):
+        run = StudyRun((("seed", seed),), tmp_path / f"seed-{seed}")
+        (run.run_dir / "checkpoints").mkdir(parents=True)
+        (run.run_dir / "checkpoints" / "last.pt").write_bytes(b"x")
+        (run.run_dir / "summary.json").write_text(json.dumps({"status": "finished"}))
+        runs.append(run)
+    # the evaluate command's stand-in: records its arguments, fails on seed 0's run
+    calls = tmp_path / "calls"
+    script = (
+        "import sys; open(sys.argv[1], 'a').write(' '.join(sys.argv[2:]) + '\\n'); "
+        "sys.exit(2 if sys.argv[2].endswith('seed-0') else 0)"
+    )
+    monkeypatch.setattr(study, "EVALUATE", [sys.executable, "-c", script, str(calls)])
+    assert study.evaluate_runs(runs, 7, "selection", 2) == [runs[0].name]
+    lines = calls.read_text().splitlines()
+    assert [line.split()[0] for line in lines] == [str(run.run_dir) for run in runs]
+    assert all("--episodes 7 --seeds selection --num-workers 2" in line for line in lines)

@@ -80,6 +80,11 @@ log = logging.getLogger(__name__)
 
 #: The training command every run of a study is.
 TRAIN = [sys.executable, "-m", "morph_rl.train"]
+#: The long evaluation and the report run as processes of their own too, on the code on disk: a
+#: study process started before a config key was added could not read the configs of the runs
+#: it started after.
+EVALUATE = [sys.executable, "-m", "morph_rl.evaluate"]
+REPORT = [sys.executable, "-m", "morph_rl.report"]
 
 
 @dataclass(frozen=True)
@@ -322,6 +327,22 @@ def needs_evaluation(run: StudyRun, seeds: str = "test") -> bool:
         return True
 
 
+def evaluate_runs(runs: Sequence[StudyRun], episodes: int, seeds: str, workers: int) -> list[str]:
+    """Score the best genome of each finished run not yet scored on ``seeds`` over ``episodes``
+    episodes (``python -m morph_rl.evaluate``, ``workers`` processes); returns the names of
+    the runs whose evaluation failed (the others go on)."""
+    failed = []
+    for run in runs:
+        if not needs_evaluation(run, seeds):
+            continue
+        log.info("evaluating %s over %d %s episodes", run.name, episodes, seeds)
+        command = [*EVALUATE, str(run.run_dir), "--genome", "best_eval", "-q"]
+        command += ["--episodes", str(episodes), "--seeds", seeds, "--num-workers", str(workers)]
+        if subprocess.run(command, check=False).returncode:
+            failed.append(run.name)
+    return failed
+
+
 def publish_run(run_dir: Path, target: Path) -> Path:
     """Copy a run's :data:`~morph_rl.run_files.PUBLISHED` files (its last checkpoint among
     them) into ``target``; returns ``target``."""
@@ -522,24 +543,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.publish is not None:
             log.info("published to %s", publish(runs, out, args.publish, command))
         return interrupted_by(err).exit_code
-    report_code = 0
+    report_code, unscored = 0, []
     if not args.no_report:
-        from morph_rl.evaluate import evaluate_run
-        from morph_rl.report import main as report_main
-
-        for run in runs:
-            if needs_evaluation(run, args.seeds):
-                log.info("evaluating %s over %d %s episodes", run.name, args.episodes, args.seeds)
-                evaluate_run(
-                    run.run_dir, "best_eval", args.episodes, args.seeds, num_workers=args.jobs
-                )
-        report_code = report_main([str(out), "--out", str(out / "report"), "-q"])
+        unscored = evaluate_runs(runs, args.episodes, args.seeds, args.jobs)
+        report = [*REPORT, str(out), "--out", str(out / "report"), "-q"]
+        report_code = subprocess.run(report, check=False).returncode
     if args.publish is not None:
         log.info("published to %s", publish(runs, out, args.publish, command))
     failed = [name for name, code in codes.items() if code]
     if failed:
         print(f"failed runs: {', '.join(failed)} (logs beside them)", file=sys.stderr)
-    return int(bool(failed) or bool(report_code))
+    if unscored:
+        print(f"failed evaluations: {', '.join(unscored)} (the error above)", file=sys.stderr)
+    return int(bool(failed) or bool(unscored) or bool(report_code))
 
 
 if __name__ == "__main__":
