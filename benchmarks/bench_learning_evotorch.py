@@ -4,6 +4,7 @@ scores its runs: the other side of the learning-speed comparison.
     python benchmarks/bench_learning_evotorch.py --out outputs/evotorch_pgpe/seed0 [--seed 0]
         [--popsize 128] [--actors N] [--problem gymne|vecgymne] [--max-env-steps 30000000]
         [--eval-every 10] [--episode-length N] [--eval-backend local|serial]
+    python benchmarks/bench_learning_evotorch.py --out <run> --rescore   # its test score again
 
 Trains EvoTorch 0.6.1's PGPE with the recipe the throughput benchmark builds
 (:mod:`evotorch_recipe`: center learning rate 0.01, stdev learning rate 0.1, initial stdev 0.1,
@@ -525,6 +526,30 @@ class LearningRun:
         return self.state
 
 
+def rescore(run_dir: Path, num_workers: int | None = None) -> dict[str, Any]:
+    """Score the center a run's checkpoint holds (its last: the one its final test scored) over
+    the run's test episodes again, as :meth:`LearningRun.test` did, without Ray or EvoTorch's
+    searcher; returns the scores (the run's ``evaluation.json`` is left as it is).
+
+    Raises:
+        ValueError: ``run_dir`` holds no checkpoint.
+    """
+    path = run_dir / CHECKPOINT
+    if not path.is_file():
+        raise ValueError(f"{run_dir} holds no {CHECKPOINT}: nothing to score")
+    checkpoint = torch.load(path, weights_only=False)
+    settings = checkpoint["state"]["settings"]
+    evaluator = make_evaluator(
+        "local", rollout_config(settings["episode_length"]), num_workers=num_workers
+    )
+    try:
+        seeds = seed_set("test", settings["test_episodes"])
+        results = evaluate_one_genome(evaluator, checkpoint["genome"].numpy(), seeds)
+    finally:
+        evaluator.close()
+    return episode_scores(results, SOLVED_RETURN)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, required=True, help="the run directory")
@@ -543,9 +568,26 @@ def main(argv: list[str] | None = None) -> int:
         "--eval-backend", choices=("local", "serial"), default=None, help="default local"
     )
     parser.add_argument("--test-episodes", type=int, default=None, help="default 100")
+    parser.add_argument(
+        "--rescore",
+        action="store_true",
+        help="train nothing: score the checkpoint's center over the run's test episodes again "
+        "and print the mean (a published run re-scored from its own files)",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s: %(message)s")
     torch.set_num_threads(1)
+    if args.rescore:
+        try:
+            scores = rescore(args.out)
+        except ValueError as err:
+            parser.error(str(err))
+        std = scores["raw_return_std"]
+        print(
+            f"{args.out}: {scores['raw_return_mean']:.1f} +/- {std if std is None else round(std, 1)}"
+            f" over {len(scores['raw_returns'])} test episodes, falls {scores['fall_fraction']:.0%}"
+        )
+        return 0
     settings = {key: getattr(args, key) for key in DEFAULTS}
     try:
         run = LearningRun(args.out, settings)

@@ -1,5 +1,6 @@
 """The benchmark scripts' own logic (the scripts live in ``benchmarks/``, outside the package)."""
 
+import json
 import sys
 from pathlib import Path
 
@@ -121,6 +122,11 @@ def test_a_tiny_evotorch_learning_run_is_a_morph_rl_run_to_the_analysis(tmp_path
     assert row["test"][0]["episodes"] == 3 and row["test"][0]["genome"] == "mean"
     # a finished run is not run again
     assert bl.LearningRun(tmp_path, settings).run().generation == 2
+    # its checkpoint's center is re-scored to the same test returns
+    evaluation = json.loads((tmp_path / "evaluation" / "evaluation.json").read_text())
+    assert bl.rescore(tmp_path, num_workers=1)["raw_returns"] == evaluation["raw_returns"]
+    with pytest.raises(ValueError, match="holds no checkpoints/evotorch.pt"):
+        bl.rescore(tmp_path / "nothing")
 
 
 def test_the_recorded_command_and_directory_hold_no_machine_path(monkeypatch):
