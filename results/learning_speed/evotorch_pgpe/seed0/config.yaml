@@ -3,7 +3,7 @@ experiment_name: evotorch_pgpe
 preset_name: evotorch_pgpe
 tags:
 - evotorch
-max_env_steps: 6000000
+max_env_steps: 30000000
 stop_when_solved: true
 augmentation:
   name: free
