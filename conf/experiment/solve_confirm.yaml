@@ -2,10 +2,10 @@
 # The solving preset on seeds it was not chosen on (issue #20): preset=ars_linear with free legs
 # and with the original body, each run to a confirmed solve or 36M env steps (the issue's
 # ceiling for any seed; the target is a median of at most 25M):
-#   python -m morph_rl.study solve_confirm morphology=legs --jobs 2 --publish results/learning_speed/ars_linear_margin2
-#   python -m morph_rl.study solve_confirm morphology=fixed seed=23,24 --jobs 2 --publish results/learning_speed/ars_linear_margin2_fixed
+#   python -m morph_rl.study solve_confirm morphology=legs seed=23,24,25,26 --jobs 2 --publish results/learning_speed/ars_linear_margin2
+#   python -m morph_rl.study solve_confirm morphology=fixed --jobs 2 --publish results/learning_speed/ars_linear_margin2_fixed
 # (serial runs, one core each, then 100 test episodes of each run's best_eval genome and the
-# report with its learning_speed.md table). Seeds 23-25 confirm the preset as it is, with its
+# report with its learning_speed.md table). Seeds 23-25 (and 26, free legs) confirm the preset as it is, with its
 # solved-check margin of 2; the first confirmation (seeds 20-22, results/learning_speed/ars_linear/)
 # ran before the margin, on the plain check:
 #   python -m morph_rl.study solve_confirm morphology=legs seed=20,21,22 eval.solved_check_margin=0 --jobs 2 --publish results/learning_speed/ars_linear

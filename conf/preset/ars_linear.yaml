@@ -20,7 +20,7 @@ evaluator:
   episodes_per_member: 1
 # a run stops only once its genome's 100 check episodes clear 300 by two standard errors of
 # their mean: under the plain check 4 of 17 solved runs scored below 300 on the test episodes;
-# with the margin 5 of 5 cleared it (results/learning_speed/ars_linear_margin2*/)
+# with the margin 7 of 7 on new seeds cleared it (results/learning_speed/ars_linear_margin2*/)
 eval:
   solved_check_margin: 2.0
 # the training fitness rule of this recipe is the walker's (tuned on it): any other robot trains
