@@ -411,7 +411,7 @@ class LearningRun:
         """The final center over the test seeds, as ``python -m morph_rl.evaluate`` writes it."""
         episodes = self.settings["test_episodes"]
         state = self.state
-        results = evaluate_one_genome(evaluator, self.center().numpy(), seed_set("test", episodes))
+        scores = test_scores(evaluator, self.center(), episodes)
         passed = state.solved is not None
         summary = {
             "run_dir": str(self.run_dir),
@@ -425,7 +425,7 @@ class LearningRun:
             "seed_set": "test",
             "episodes": episodes,
             "augmentation": "free",
-            **episode_scores(results, SOLVED_RETURN),
+            **scores,
             "body": FIXED.full_body(np.zeros(0)),
         }
         (self.run_dir / "evaluation").mkdir(parents=True, exist_ok=True)
@@ -526,6 +526,13 @@ class LearningRun:
         return self.state
 
 
+def test_scores(evaluator: Evaluator, genome: torch.Tensor, episodes: int) -> dict[str, Any]:
+    """A center's scores over the first ``episodes`` test seeds: the final test's and
+    :func:`rescore`'s."""
+    results = evaluate_one_genome(evaluator, genome.numpy(), seed_set("test", episodes))
+    return episode_scores(results, SOLVED_RETURN)
+
+
 def rescore(run_dir: Path, num_workers: int | None = None) -> dict[str, Any]:
     """Score the center a run's checkpoint holds (its last: the one its final test scored) over
     the run's test episodes again, as :meth:`LearningRun.test` did, without Ray or EvoTorch's
@@ -543,11 +550,9 @@ def rescore(run_dir: Path, num_workers: int | None = None) -> dict[str, Any]:
         "local", rollout_config(settings["episode_length"]), num_workers=num_workers
     )
     try:
-        seeds = seed_set("test", settings["test_episodes"])
-        results = evaluate_one_genome(evaluator, checkpoint["genome"].numpy(), seeds)
+        return test_scores(evaluator, checkpoint["genome"], settings["test_episodes"])
     finally:
         evaluator.close()
-    return episode_scores(results, SOLVED_RETURN)
 
 
 def main(argv: list[str] | None = None) -> int:
